@@ -1,0 +1,240 @@
+"""Campbell diagram, velocity eigen loci and root locus (eq. 24-25) on the exact closed loop."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from amb_model.machine import Machine
+
+from . import export
+from .closed_loop import closed_loop, with_gain
+from .tracking import mode_kinds, track_modes
+
+
+@dataclass(frozen=True)
+class Campbell:
+    """Eigenvalues tracked over spin speed.
+
+    ``eigenvalues[i, j]``: mode ``j`` at ``speeds[i]`` [rad/s]; whirl ``Im s`` (positive =
+    forward), decay ``-Re s`` (positive = stable).
+    """
+
+    speeds: np.ndarray  # rad/s, (n,)
+    eigenvalues: np.ndarray  # complex s [1/s], (n, k)
+    kind: tuple[str, ...]  # per column, e.g. "forward mechanical"
+    controller_share: np.ndarray = field(repr=False)  # (n, k) participation in loop states
+    machine_name: str = "machine"
+
+    @property
+    def whirl(self) -> np.ndarray:
+        """Whirl frequency Im s [rad/s]."""
+        return self.eigenvalues.imag
+
+    @property
+    def whirl_hz(self) -> np.ndarray:
+        """Whirl frequency Im s / 2 pi [Hz]."""
+        return self.eigenvalues.imag / (2 * np.pi)
+
+    @property
+    def decay(self) -> np.ndarray:
+        """Decay rate -Re s [1/s]; positive is stable."""
+        return -self.eigenvalues.real
+
+    @property
+    def damping_ratio(self) -> np.ndarray:
+        """-Re s / |s| [-]."""
+        return -self.eigenvalues.real / np.maximum(np.abs(self.eigenvalues), 1e-300)
+
+    @property
+    def stable(self) -> np.ndarray:
+        """Per speed: every decay rate positive."""
+        return np.all(self.decay > 0, axis=1)
+
+    def _crossings(self) -> list[tuple[float, int]]:
+        out = []
+        for j in range(self.eigenvalues.shape[1]):
+            if not self.kind[j].startswith("forward"):
+                continue
+            f = self.whirl[:, j] - self.speeds
+            f[np.abs(f) <= 1e-9 * max(np.abs(self.speeds).max(), 1.0)] = 0.0
+            for i in np.flatnonzero(f[:-1] * f[1:] < 0):
+                t = f[i] / (f[i] - f[i + 1])
+                speed = self.speeds[i] + t * (self.speeds[i + 1] - self.speeds[i])
+                if self.whirl[i, j] + t * (self.whirl[i + 1, j] - self.whirl[i, j]) > 0:
+                    out.append((float(speed), j))
+        return sorted(out)
+
+    @property
+    def critical_speeds(self) -> np.ndarray:
+        """Speeds [rad/s] where a forward-whirl line meets Im s = Omega (interpolated)."""
+        return np.array([s for s, _ in self._crossings()])
+
+    @property
+    def critical_speed_modes(self) -> np.ndarray:
+        """Column index of the mode behind each of :attr:`critical_speeds`."""
+        return np.array([j for _, j in self._crossings()], dtype=int)
+
+    def mode_table(self, at: int = 0) -> list[dict[str, Any]]:
+        """One row per mode at ``speeds[at]``: frequency, decay, damping, kind."""
+        s = self.eigenvalues[at]
+        return [
+            {
+                "mode": j,
+                "kind": self.kind[j],
+                "whirl_hz": float(s[j].imag / (2 * np.pi)),
+                "whirl_rpm": float(s[j].imag * 30 / np.pi),
+                "decay": float(-s[j].real),
+                "damping_ratio": float(self.damping_ratio[at, j]),
+            }
+            for j in np.argsort(np.abs(s.imag), kind="stable")
+        ]
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "machine": self.machine_name,
+            "speeds_rpm": [float(self.speeds[0] * 30 / np.pi), float(self.speeds[-1] * 30 / np.pi)],
+            "n_modes": int(self.eigenvalues.shape[1]),
+            "stable_everywhere": bool(np.all(self.stable)),
+            "min_decay": float(self.decay.min()),
+            "critical_speeds_rpm": (self.critical_speeds * 30 / np.pi).tolist(),
+        }
+
+    def to_json(self, path: str | Path) -> Path:
+        return export.write_json(path, {
+            **self.summary(),
+            "speeds": self.speeds,
+            "kind": list(self.kind),
+            "eigenvalues": self.eigenvalues,
+            "controller_share": self.controller_share,
+        })
+
+    def to_csv(self, path: str | Path) -> Path:
+        header, cols = export.complex_columns("s", self.eigenvalues)
+        return export.write_csv(path, ["speed_rad_s", "speed_rpm", *header],
+                                [self.speeds, self.speeds * 30 / np.pi, *cols])
+
+    def log_to(self, recording=None) -> None:
+        """Log whirl and decay per mode on a ``spin_speed_rpm`` timeline (rerun)."""
+        from .rerun_views import log_campbell
+
+        log_campbell(self, recording)
+
+    def plot(self, path: str | Path, max_whirl_hz: float | None = None) -> Path:
+        """PNG: Campbell diagram with the 1x line and critical speeds, and decay rates."""
+        from .figures import plot_campbell
+
+        return plot_campbell(self, path, max_whirl_hz=max_whirl_hz)
+
+
+@dataclass(frozen=True)
+class EigenLoci(Campbell):
+    """Velocity eigen loci: the Campbell data plotted as Im s against Re s."""
+
+    def log_to(self, recording=None) -> None:
+        from .rerun_views import log_eigen_loci
+
+        log_eigen_loci(self, recording)
+
+    def plot(self, path: str | Path, max_whirl_hz: float | None = None) -> Path:
+        from .figures import plot_eigen_loci
+
+        return plot_eigen_loci(self, path, max_whirl_hz=max_whirl_hz)
+
+
+@dataclass(frozen=True)
+class RootLocus:
+    """Closed-loop eigenvalues at fixed speed against an overall loop-gain factor."""
+
+    gains: np.ndarray  # (n,)
+    eigenvalues: np.ndarray  # (n, k), columns tracked along the gain
+    kind: tuple[str, ...]
+    speed: float  # rad/s
+    machine_name: str = "machine"
+
+    @property
+    def max_real(self) -> np.ndarray:
+        """Largest Re s at each gain [1/s]."""
+        return self.eigenvalues.real.max(axis=1)
+
+    @property
+    def stable(self) -> np.ndarray:
+        return self.max_real < 0
+
+    def stability_limits(self) -> np.ndarray:
+        """Gain factors where the loop changes between stable and unstable (interpolated)."""
+        f = self.max_real
+        out = []
+        for i in np.flatnonzero(np.sign(f[:-1]) != np.sign(f[1:])):
+            t = f[i] / (f[i] - f[i + 1])
+            out.append(self.gains[i] + t * (self.gains[i + 1] - self.gains[i]))
+        return np.array(out)
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "machine": self.machine_name,
+            "speed_rpm": self.speed * 30 / np.pi,
+            "gains": [float(self.gains[0]), float(self.gains[-1])],
+            "stability_limits": self.stability_limits().tolist(),
+            "stable_at_unity": bool(np.interp(1.0, self.gains, self.max_real) < 0)
+            if self.gains[0] <= 1.0 <= self.gains[-1] else None,
+        }
+
+    def to_json(self, path: str | Path) -> Path:
+        return export.write_json(path, {**self.summary(), "gain_values": self.gains,
+                                        "kind": list(self.kind), "eigenvalues": self.eigenvalues})
+
+    def to_csv(self, path: str | Path) -> Path:
+        header, cols = export.complex_columns("s", self.eigenvalues)
+        return export.write_csv(path, ["gain", *header], [self.gains, *cols])
+
+    def log_to(self, recording=None) -> None:
+        from .rerun_views import log_root_locus
+
+        log_root_locus(self, recording)
+
+    def plot(self, path: str | Path) -> Path:
+        from .figures import plot_root_locus
+
+        return plot_root_locus(self, path)
+
+
+def _sweep(machine: Machine, speeds, progress=None):
+    loop = closed_loop(machine)
+    speeds = np.asarray(speeds, dtype=float)
+    if speeds.ndim != 1 or speeds.size == 0:
+        raise ValueError(f"speeds: expected a non-empty 1-D array of rad/s, got shape {speeds.shape}")
+    modes = track_modes(loop.A0, loop.A1, speeds, loop.controller_states,
+                        n_velocity=loop.plant.n_modes, progress=progress)
+    kinds = mode_kinds(modes.eigenvalues, modes.controller_share)
+    return speeds, modes, kinds
+
+
+def campbell(machine: Machine, speeds, progress=None) -> Campbell:
+    """Campbell diagram of the closed loop over ``speeds`` [rad/s] (sorted ascending)."""
+    speeds, modes, kinds = _sweep(machine, speeds, progress)
+    return Campbell(speeds, modes.eigenvalues, kinds, modes.controller_share, machine.name)
+
+
+def eigen_loci(machine: Machine, speeds, progress=None) -> EigenLoci:
+    """Velocity eigen loci over ``speeds`` [rad/s]: Campbell data for Im s vs Re s plots."""
+    speeds, modes, kinds = _sweep(machine, speeds, progress)
+    return EigenLoci(speeds, modes.eigenvalues, kinds, modes.controller_share, machine.name)
+
+
+def root_locus(machine: Machine, speed: float, gains, progress=None) -> RootLocus:
+    """Closed-loop eigenvalues at ``speed`` [rad/s] with every controller output scaled by
+    each factor of ``gains``. A_CL is affine in the factor, so modes are tracked along it."""
+    gains = np.asarray(gains, dtype=float)
+    if gains.ndim != 1 or gains.size == 0:
+        raise ValueError(f"gains: expected a non-empty 1-D array, got shape {gains.shape}")
+    one = closed_loop(machine, gain=1.0)
+    zero = with_gain(one, 0.0)
+    base = zero.A(speed)
+    modes = track_modes(base, one.A(speed) - base, gains, one.controller_states,
+                        n_velocity=one.plant.n_modes, progress=progress)
+    return RootLocus(gains, modes.eigenvalues, mode_kinds(modes.eigenvalues,
+                                                          modes.controller_share),
+                     float(speed), machine.name)

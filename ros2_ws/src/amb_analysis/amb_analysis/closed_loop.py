@@ -1,0 +1,201 @@
+"""The exact closed loop A_CL(Omega) of eq. 22-23, controller states included.
+
+Signal chain of each bearing (one complex SISO channel, the same real law on x
+and y): displacement at the sensor ``y_s`` -> sensor ``ks/(tau_s s + 1)`` ->
+``v_t`` -> controller ``C(s)`` (PID and/or TF) -> ``v_c`` (amplifier input) ->
+amplifier ``ka/(tau_a s + 1)`` -> control current ``i_c`` -> actuator force
+``-ki i_c`` on the rotor. With every gain positive the loop restores (net DC
+stiffness ``ki ka kc ksens - ks``).
+
+State order of the closed loop: plant modal states ``[eta', eta]``, then per
+bearing the sensor, controller and amplifier states. ``A_CL(Omega) = A0 + Omega
+A1``: everything that does not depend on speed is built once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from amb_controller.laws import controller_tf, first_order_lag
+from amb_controller.transfer_function import StateSpace
+from amb_model.loads import static_force, unbalance_force
+from amb_model.machine import Machine, MagneticBearing
+from amb_model.plant import ModalPlant, modal_plant
+
+
+@dataclass(frozen=True)
+class BearingLoop:
+    """The three SISO blocks of one bearing, realised in controllable canonical form."""
+
+    name: str
+    sensor: StateSpace
+    controller: StateSpace
+    amplifier: StateSpace
+
+    @classmethod
+    def from_machine(cls, bearing: MagneticBearing) -> BearingLoop:
+        ctrl = bearing.controller
+        return cls(
+            name=bearing.name,
+            sensor=first_order_lag(bearing.sensor.gain, bearing.sensor.tau).to_state_space(),
+            controller=controller_tf(
+                ctrl.pid.model_dump() if ctrl.pid else None,
+                ctrl.tf.model_dump() if ctrl.tf else None,
+            ).to_state_space(),
+            amplifier=first_order_lag(bearing.amplifier.gain, bearing.amplifier.tau)
+            .to_state_space(),
+        )
+
+    @property
+    def n_states(self) -> int:
+        return self.sensor.n_states + self.controller.n_states + self.amplifier.n_states
+
+
+@dataclass(frozen=True)
+class LoopMatrices:
+    """A real block-diagonal MIMO chain over the bearings: x' = A x + B u, y = C x + D u."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+
+
+def _block_diag(systems: list[StateSpace]) -> LoopMatrices:
+    def diag(mats: list[np.ndarray]) -> np.ndarray:
+        rows = sum(m.shape[0] for m in mats)
+        cols = sum(m.shape[1] for m in mats)
+        out = np.zeros((rows, cols))
+        r = c = 0
+        for m in mats:
+            out[r : r + m.shape[0], c : c + m.shape[1]] = m
+            r, c = r + m.shape[0], c + m.shape[1]
+        return out
+
+    return LoopMatrices(
+        A=diag([s.A for s in systems]),
+        B=diag([s.B for s in systems]),
+        C=diag([s.C for s in systems]),
+        D=diag([s.D for s in systems]),
+    )
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """zeta' = A_CL(Omega) zeta + B_force F, with outputs at the sensors and rotor nodes.
+
+    ``F`` is a complex force vector over the full DOF map (static loads as they are,
+    unbalance as ``Omega^2 F_r``). ``B_disturbance`` injects an additive signal at each
+    bearing's amplifier input and ``C_amp_input`` reads that signal back (sensitivity).
+    """
+
+    A0: np.ndarray
+    A1: np.ndarray
+    B_force: np.ndarray
+    C_sensor: np.ndarray  # displacement at each sensor [m]
+    C_nodes: np.ndarray  # translation of every rotor node [m]
+    B_disturbance: np.ndarray  # (n, n_bearings), real signal at the amplifier input [V]
+    C_amp_input: np.ndarray  # (n_bearings, n)
+    C_current: np.ndarray  # (n_bearings, n): control current i_c [A]
+    D_amp_input: np.ndarray  # (n_bearings, n_bearings) identity: feed-through of the injection
+    n_plant: int  # leading states that belong to the mechanical plant
+    plant: ModalPlant
+    loops: tuple[BearingLoop, ...]
+    gain: float
+
+    @property
+    def n_states(self) -> int:
+        return self.A0.shape[0]
+
+    @property
+    def controller_states(self) -> slice:
+        """States of the sensors, controllers and amplifiers."""
+        return slice(self.n_plant, self.n_states)
+
+    def A(self, speed: float) -> np.ndarray:
+        """A_CL at spin speed ``speed`` [rad/s]."""
+        return self.A0 + speed * self.A1
+
+    def static_force(self, machine: Machine) -> np.ndarray:
+        return static_force(machine, self.plant.model)
+
+    def unbalance_force(self, machine: Machine) -> np.ndarray:
+        return unbalance_force(machine, self.plant.model)
+
+
+def close_loop(plant: ModalPlant, loops: list[BearingLoop], gain: float = 1.0) -> ClosedLoop:
+    """Series then feedback connection of plant and bearing chains (eq. 22-23, Fig. 2).
+
+    ``gain`` multiplies every controller's output (root locus against loop gain).
+    """
+    np_ = plant.n_states
+    sen = _block_diag([b.sensor for b in loops])
+    ctl = _block_diag([b.controller for b in loops])
+    amp = _block_diag([b.amplifier for b in loops])
+    ns, nc, na = sen.A.shape[0], ctl.A.shape[0], amp.A.shape[0]
+    n = np_ + ns + nc + na
+    ip, is_, ic, ia = (slice(0, np_), slice(np_, np_ + ns), slice(np_ + ns, np_ + ns + nc),
+                       slice(np_ + ns + nc, n))
+    Cp, Bi = plant.C_sensor, plant.B_current
+    g = gain
+
+    # Signals as linear maps of the closed-loop state (and of the injection d):
+    #   v_t = Ds Cp z + Cs xs;  v_c = g (Cc xc + Dc v_t) + d;  i_c = Ca xa + Da v_c
+    vt = np.zeros((len(loops), n), dtype=complex)
+    vt[:, ip] = sen.D @ Cp
+    vt[:, is_] = sen.C
+    vc = g * (ctl.D @ vt)
+    vc[:, ic] += g * ctl.C
+    i_c = amp.D @ vc
+    i_c[:, ia] += amp.C
+
+    A0 = np.zeros((n, n), dtype=complex)
+    A0[ip, ip] = plant.A0
+    A0[ip] += Bi @ i_c
+    A0[is_, ip] = sen.B @ Cp
+    A0[is_, is_] += sen.A
+    A0[ic] += ctl.B @ vt
+    A0[ic, ic] += ctl.A
+    A0[ia] += amp.B @ vc
+    A0[ia, ia] += amp.A
+    A1 = np.zeros((n, n), dtype=complex)
+    A1[ip, ip] = plant.A1
+
+    # Injection d at the amplifier input: enters the amplifier states and i_c.
+    Bd = np.zeros((n, len(loops)), dtype=complex)
+    Bd[ia] = amp.B
+    Bd[ip] += Bi @ amp.D
+
+    def pad(C: np.ndarray) -> np.ndarray:
+        return np.hstack([C, np.zeros((C.shape[0], n - np_))])
+
+    return ClosedLoop(
+        A0=A0,
+        A1=A1,
+        B_force=np.vstack([plant.B_force, np.zeros((n - np_, plant.B_force.shape[1]))]),
+        C_sensor=pad(plant.C_sensor),
+        C_nodes=pad(plant.C_nodes),
+        B_disturbance=Bd,
+        C_amp_input=vc,
+        C_current=i_c,
+        D_amp_input=np.eye(len(loops)),
+        n_plant=np_,
+        plant=plant,
+        loops=tuple(loops),
+        gain=gain,
+    )
+
+
+def closed_loop(machine: Machine, gain: float = 1.0) -> ClosedLoop:
+    """Build A_CL(Omega) for a machine: assembly, reduction and realisation, once."""
+    if not machine.magnetic_bearings:
+        raise ValueError("machine has no magnetic_bearings: there is no loop to close")
+    plant = modal_plant(machine, bearings=True)
+    loops = [BearingLoop.from_machine(b) for b in machine.magnetic_bearings]
+    return close_loop(plant, loops, gain)
+
+
+def with_gain(loop: ClosedLoop, gain: float) -> ClosedLoop:
+    """The same loop with another overall gain factor (reuses the plant)."""
+    return close_loop(loop.plant, list(loop.loops), gain)

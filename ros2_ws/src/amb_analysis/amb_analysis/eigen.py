@@ -1,0 +1,22 @@
+"""Eigenvalues of the closed loop (eq. 25) or of the mechanical model alone."""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as la
+from amb_model.machine import Machine
+from amb_model.plant import modal_plant
+
+from .closed_loop import closed_loop as build_closed_loop
+
+
+def eigenvalues(machine: Machine, speed: float, closed_loop: bool = True) -> np.ndarray:
+    """Every eigenvalue s [1/s] of A_CL(speed), speed in rad/s.
+
+    ``closed_loop=False``: the mechanical model alone (passive supports, no magnetic
+    bearings), with the machine's own reduction. Nothing is filtered: an undamped mode is
+    the pair +-j omega at rest, rigid-body modes of a free rotor are near-zero values.
+    """
+    if closed_loop:
+        return la.eigvals(build_closed_loop(machine).A(speed))
+    return la.eigvals(modal_plant(machine, bearings=False).A(speed))

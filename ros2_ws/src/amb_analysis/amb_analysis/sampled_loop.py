@@ -1,0 +1,76 @@
+"""The sampled loop exactly as the twin runs it, and its eigenvalues.
+
+Plant side (``amb_model.sampled``): mechanics + sensor lag, zero-order hold on the
+coil current. Controller side (``amb_controller.discrete``): the controller law and
+the amplifier model realised together and discretised by the controller's own method
+(Tustin by default). ``delay_steps`` whole samples separate a sensor sample from the
+current it produces. Both sides are the very objects the nodes step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as la
+from amb_controller.discrete import DiscreteController
+from amb_model.machine import Machine, MagneticBearing
+from amb_model.sampled import SampledStep, sample, sensed_plant
+
+
+def bearing_controller(bearing: MagneticBearing, dt: float, n_axes: int = 2,
+                       method: str = "tustin") -> DiscreteController:
+    """The discrete law the controller node runs for one bearing (x and y axes)."""
+    c = bearing.controller
+    return DiscreteController.from_settings(
+        c.pid.model_dump() if c.pid else None,
+        c.tf.model_dump() if c.tf else None,
+        bearing.amplifier.gain, bearing.amplifier.tau, dt, n_axes,
+        method=method, limit=bearing.actuator.max_current,
+    )
+
+
+def sampled_loop_matrix(step: SampledStep, C_voltage: np.ndarray,
+                        laws: list[DiscreteController], delay_steps: int = 0) -> np.ndarray:
+    """Closed-loop transition matrix of plant step, discrete laws and a pure delay."""
+    if delay_steps < 0:
+        raise ValueError(f"delay_steps: must be >= 0, got {delay_steps}")
+    nb = len(laws)
+    n_p = step.Ad.shape[0]
+    n_c = sum(c.law.n_states for c in laws)
+    n = n_p + n_c + delay_steps * nb
+    T = np.zeros((n, n), dtype=complex)
+    T[:n_p, :n_p] = step.Ad
+    # u_k = g (Cc xc_k + Dc v_k), v_k = C_v x_k, as a row map of the state (one per bearing)
+    u = np.zeros((nb, n), dtype=complex)
+    r = n_p
+    for j, c in enumerate(laws):
+        k = c.law.n_states
+        g = c.gain_scale
+        T[r:r + k, r:r + k] = c.law.A
+        T[r:r + k, :n_p] = np.outer(c.law.B[:, 0], C_voltage[j])
+        u[j, r:r + k] = g * c.law.C[0]
+        u[j, :n_p] = g * c.law.D[0, 0] * C_voltage[j]
+        r += k
+    if delay_steps == 0:
+        T[:n_p] += step.Bd @ u
+    else:
+        d0 = n_p + n_c  # registers r_1..r_d per bearing, r_1 <- u_k, i_k = r_d
+        first = slice(d0, d0 + nb)
+        T[first] = u
+        for m in range(1, delay_steps):
+            T[d0 + m * nb:d0 + (m + 1) * nb, d0 + (m - 1) * nb:d0 + m * nb] = np.eye(nb)
+        last = slice(d0 + (delay_steps - 1) * nb, d0 + delay_steps * nb)
+        T[:n_p, last] += step.Bd
+    return T
+
+
+def discrete_eigenvalues(machine: Machine, speed: float, dt: float, delay_steps: int = 0,
+                         method: str = "tustin") -> np.ndarray:
+    """s-plane eigenvalues ``ln(z)/dt`` of the sampled loop (z = 0 maps to -inf)."""
+    sensed = sensed_plant(machine)
+    nd = sensed.B_force.shape[1]
+    zero = np.zeros(nd, dtype=complex)
+    step = sample(sensed, speed, dt, zero, zero)
+    laws = [bearing_controller(b, dt, method=method) for b in machine.magnetic_bearings]
+    z = la.eigvals(sampled_loop_matrix(step, sensed.C_voltage, laws, delay_steps))
+    with np.errstate(divide="ignore"):
+        return np.log(z.astype(complex)) / dt

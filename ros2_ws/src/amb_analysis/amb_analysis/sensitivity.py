@@ -1,0 +1,124 @@
+"""Sensitivity function of a bearing axis, its peak and the ISO 14839-3 zone.
+
+S = 1/(1 + L) of one bearing's loop broken at the amplifier input (the controller
+output), every other loop closed. Equivalently S is the closed-loop transfer from
+an additive disturbance at the amplifier input to the amplifier input itself, which
+is how it is computed here. The x and y axes of a spinning rotor are coupled by
+gyroscopics, so the complex closed loop is written in real form (states ``[Re, Im]``)
+and the disturbance enters one real axis only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import scipy.linalg as la
+from amb_model.machine import Machine
+from scipy.optimize import minimize_scalar
+
+from . import export
+from .closed_loop import closed_loop
+
+#: ISO 14839-3 zone limits on the peak of |S| (A < 3, B 3-4, C 4-5, D > 5).
+ZONE_LIMITS = ((3.0, "A"), (4.0, "B"), (5.0, "C"))
+
+
+def iso_zone(peak: float) -> str:
+    """ISO 14839-3 zone letter of a sensitivity peak (magnitude, not dB)."""
+    for limit, letter in ZONE_LIMITS:
+        if peak < limit:
+            return letter
+    return "D"
+
+
+@dataclass(frozen=True)
+class Sensitivity:
+    bearing: str
+    axis: str
+    speed: float  # rad/s
+    frequencies_hz: np.ndarray
+    S: np.ndarray  # complex
+    peak: float  # max |S| (refined between grid points)
+    peak_frequency_hz: float
+    zone: str
+    machine_name: str = "machine"
+
+    @property
+    def magnitude_db(self) -> np.ndarray:
+        return 20 * np.log10(np.abs(self.S))
+
+    def summary(self) -> dict[str, Any]:
+        return {"machine": self.machine_name, "bearing": self.bearing, "axis": self.axis,
+                "speed_rpm": self.speed * 30 / np.pi, "peak": self.peak,
+                "peak_db": float(20 * np.log10(self.peak)),
+                "peak_frequency_hz": self.peak_frequency_hz, "zone": self.zone}
+
+    def to_json(self, path: str | Path) -> Path:
+        return export.write_json(path, {**self.summary(), "frequencies_hz": self.frequencies_hz,
+                                        "S": self.S})
+
+    def to_csv(self, path: str | Path) -> Path:
+        return export.write_csv(path, ["frequency_hz", "S_re", "S_im", "S_abs", "S_db"],
+                                [self.frequencies_hz, self.S.real, self.S.imag,
+                                 np.abs(self.S), self.magnitude_db])
+
+    def log_to(self, recording=None) -> None:
+        from .rerun_views import log_sensitivity
+
+        log_sensitivity(self, recording)
+
+    def plot(self, path: str | Path) -> Path:
+        from .figures import plot_sensitivity
+
+        return plot_sensitivity(self, path)
+
+
+def _real_form(A: np.ndarray) -> np.ndarray:
+    return np.block([[A.real, -A.imag], [A.imag, A.real]])
+
+
+def sensitivity(
+    machine: Machine,
+    bearing: str,
+    frequencies_hz,
+    speed: float = 0.0,
+    axis: Literal["x", "y"] = "x",
+) -> Sensitivity:
+    """S(j 2 pi f) of ``bearing``'s ``axis`` at spin ``speed`` [rad/s], other loops closed."""
+    names = [b.name for b in machine.magnetic_bearings]
+    if bearing not in names:
+        raise ValueError(f"bearing: no bearing named {bearing!r}, expected one of {names}")
+    if axis not in ("x", "y"):
+        raise ValueError(f"axis: expected 'x' or 'y', got {axis!r}")
+    f = np.asarray(frequencies_hz, dtype=float)
+    if f.ndim != 1 or f.size == 0 or np.any(f <= 0):
+        raise ValueError("frequencies_hz: expected a non-empty 1-D array of positive Hz")
+    loop = closed_loop(machine)
+    j = names.index(bearing)
+    A = _real_form(loop.A(speed))
+    b, c = loop.B_disturbance[:, j], loop.C_amp_input[j]
+    if axis == "x":  # d real on x; read Re(v_c)
+        B = np.concatenate([b.real, b.imag])
+        C = np.concatenate([c.real, -c.imag])
+    else:  # d = j d_y; read Im(v_c)
+        B = np.concatenate([-b.imag, b.real])
+        C = np.concatenate([c.imag, c.real])
+    eye = np.eye(A.shape[0])
+
+    def S_at(freq: float) -> complex:
+        w = 2 * np.pi * freq
+        return 1.0 + C @ la.solve(1j * w * eye - A, B, check_finite=False)
+
+    S = np.array([S_at(x) for x in f])
+    k = int(np.argmax(np.abs(S)))
+    peak, peak_f = float(abs(S[k])), float(f[k])
+    if 0 < k < f.size - 1:  # refine between the neighbours of the grid maximum
+        res = minimize_scalar(lambda x: -abs(S_at(x)), bounds=(f[k - 1], f[k + 1]),
+                              method="bounded", options={"xatol": 1e-9 * f[k]})
+        if -res.fun > peak:
+            peak, peak_f = float(-res.fun), float(res.x)
+    return Sensitivity(bearing, axis, float(speed), f, S, peak, peak_f, iso_zone(peak),
+                       machine.name)

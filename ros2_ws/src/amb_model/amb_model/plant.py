@@ -1,0 +1,128 @@
+"""The open-loop plant in complex modal state space (eq. 14-21).
+
+State ``z = [eta', eta]`` (modal velocities, then modal displacements; eq. 19).
+Everything that does not depend on the spin speed is built once: the state matrix
+is ``A(Omega) = A0 + Omega A1``, with the gyroscopic and rotating-damping terms in
+``A1``. Inputs: control currents of each bearing (``B_current``) and complex
+physical forces over the full DOF map (``B_force``; static loads use it as is,
+unbalance as ``Omega^2 F_r``). Outputs: sensor displacements (``C_sensor``) and
+complex translations of every rotor node (``C_nodes``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as la
+
+from .amb_element import AmbElement, bearing_elements
+from .assembly import MechanicalModel, assemble
+from .guyan import guyan_transformation, project
+from .machine import Machine
+from .modal import ModalBasis, modal_basis
+
+
+@dataclass(frozen=True)
+class Reduction:
+    """q = T Phi eta: Guyan (or identity) then modal truncation."""
+
+    T: np.ndarray  # (n_dofs, n_reduced)
+    basis: ModalBasis  # modes of the reduced (T^T M T, T^T K T)
+
+    @property
+    def Psi(self) -> np.ndarray:
+        """Full DOFs per modal coordinate (n_dofs, n_modes)."""
+        return self.T @ self.basis.vectors
+
+
+def reduce(model: MechanicalModel, guyan: bool = True, n_modes: int | None = None) -> Reduction:
+    """Guyan condensation onto the translations (if asked), then the modal basis.
+
+    The modes come from the non-rotating mechanical model with passive supports and
+    without the bearings' negative stiffness (API.md).
+    """
+    T = guyan_transformation(model.K, model.master_dofs) if guyan else np.eye(model.n_dofs)
+    basis = modal_basis(project(T, model.M), project(T, model.K), n_modes)
+    return Reduction(T=T, basis=basis)
+
+
+@dataclass(frozen=True)
+class ModalPlant:
+    """Open-loop plant z' = A(Omega) z + B_current i_c + B_force F, y_s = C_sensor z (eq. 18-21)."""
+
+    A0: np.ndarray  # (2n, 2n) complex
+    A1: np.ndarray  # (2n, 2n) complex, per rad/s of spin speed
+    B_current: np.ndarray  # (2n, n_bearings): per ampere of control current
+    B_force: np.ndarray  # (2n, n_dofs): per newton of complex nodal force
+    C_sensor: np.ndarray  # (n_bearings, 2n): measured displacement z_p - z_q [m]
+    C_nodes: np.ndarray  # (n_rotor_nodes, 2n): translation of every rotor node [m]
+    bearings: tuple[AmbElement, ...]
+    model: MechanicalModel
+    reduction: Reduction
+
+    @property
+    def n_states(self) -> int:
+        return self.A0.shape[0]
+
+    @property
+    def n_modes(self) -> int:
+        return self.n_states // 2
+
+    def A(self, speed: float) -> np.ndarray:
+        """State matrix at spin speed ``speed`` [rad/s] (eq. 19)."""
+        return self.A0 + speed * self.A1
+
+
+def modal_plant(machine: Machine, bearings: bool = True) -> ModalPlant:
+    """Assemble, reduce and cast the machine into the modal state space of eq. 18-21.
+
+    With ``bearings=False`` the plant is the mechanical model alone (no negative
+    stiffness, no current inputs). The reduction follows ``machine.model``.
+    """
+    model = assemble(machine)
+    red = reduce(model, machine.model.guyan, machine.model.n_modes)
+    Psi = red.Psi
+    elements = tuple(bearing_elements(machine, model)) if bearings else ()
+    n, nd = red.basis.n_modes, model.n_dofs
+
+    Mbar = Psi.T @ (model.M @ Psi)  # projected, not assumed diagonal
+    Cbar = Psi.T @ (model.C @ Psi)
+    Gbar = Psi.T @ (model.G @ Psi)
+    Crbar = Psi.T @ (model.Cr @ Psi)
+    K = model.K.copy()
+    for e in elements:
+        K = K + e.negative_stiffness(nd)
+    Kbar = Psi.T @ (K @ Psi)  # eq. 16: K + K_u
+
+    chol = la.cho_factor(Mbar)
+
+    def minv(X: np.ndarray) -> np.ndarray:
+        return la.cho_solve(chol, X)
+
+    zero, eye = np.zeros((n, n)), np.eye(n)
+    A0 = np.block([[-minv(Cbar), -minv(Kbar)], [eye, zero]]).astype(complex)
+    A1 = np.block([[1j * minv(Gbar), 1j * minv(Crbar)], [zero, zero]])
+    force = np.vstack([minv(Psi.T), np.zeros((n, nd))]).astype(complex)
+
+    if elements:
+        b = np.column_stack([e.force_per_current(nd) for e in elements])
+        c = np.vstack([e.sensor_row(nd) for e in elements])
+        B_current = force @ b
+        C_sensor = np.hstack([np.zeros((len(elements), n)), c @ Psi]).astype(complex)
+    else:
+        B_current = np.zeros((2 * n, 0), dtype=complex)
+        C_sensor = np.zeros((0, 2 * n), dtype=complex)
+    C_nodes = np.hstack([np.zeros((model.n_rotor_nodes, n)), Psi[model.translation_dofs]])
+
+    return ModalPlant(
+        A0=A0,
+        A1=A1,
+        B_current=B_current,
+        B_force=force,
+        C_sensor=C_sensor,
+        C_nodes=C_nodes.astype(complex),
+        bearings=elements,
+        model=model,
+        reduction=red,
+    )

@@ -1,0 +1,175 @@
+"""The plant as the twin steps it: mechanics plus sensor lag, sampled with a held current.
+
+Continuous "sensed plant" ``x = [z, x_s]`` (modal states, then one sensor state per
+bearing): ``x' = A(Omega) x + B_i i_c + B_f F``, measured voltage ``v = C_v x``.
+For stepping, two exogenous signals are carried as states so that the discretisation
+is exact at constant speed: the unbalance as a rotating phasor ``p' = j Omega p``
+(force ``Omega^2 F_r p``), and the static force as a constant. The matrix exponential
+of the augmented system gives the zero-order-hold step for the held coil current.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as la
+
+from .loads import static_force, unbalance_force
+from .machine import Machine
+from .plant import ModalPlant, modal_plant
+from .sensor import sensor_lag
+
+
+@dataclass(frozen=True)
+class SensedPlant:
+    """Continuous mechanics + sensor lags: A(Omega) = A0 + Omega A1 (complex)."""
+
+    A0: np.ndarray
+    A1: np.ndarray
+    B_current: np.ndarray  # (n, n_bearings) per ampere
+    B_force: np.ndarray  # (n, n_dofs) per newton of nodal force
+    C_voltage: np.ndarray  # (n_bearings, n): sensor output [V]
+    C_sensor: np.ndarray  # (n_bearings, n): displacement at the sensor [m]
+    C_nodes: np.ndarray  # (n_rotor_nodes, n): rotor node translations [m]
+    n_plant: int
+    plant: ModalPlant
+
+    @property
+    def n_states(self) -> int:
+        return self.A0.shape[0]
+
+    def A(self, speed: float) -> np.ndarray:
+        return self.A0 + speed * self.A1
+
+
+def sensed_plant(machine: Machine, plant: ModalPlant | None = None) -> SensedPlant:
+    """Attach each bearing's sensor lag to the modal plant."""
+    plant = plant or modal_plant(machine, bearings=True)
+    n_p, nb = plant.n_states, len(plant.bearings)
+    blocks = [sensor_lag(b.sensor.gain, b.sensor.tau) for b in machine.magnetic_bearings]
+    n_s = sum(b[0].shape[0] for b in blocks)
+    n = n_p + n_s
+    A0 = np.zeros((n, n), dtype=complex)
+    A0[:n_p, :n_p] = plant.A0
+    A1 = np.zeros((n, n), dtype=complex)
+    A1[:n_p, :n_p] = plant.A1
+    Cv = np.zeros((nb, n), dtype=complex)
+    r = n_p
+    for j, (As, Bs, Cs, Ds) in enumerate(blocks):
+        k = As.shape[0]
+        A0[r:r + k, r:r + k] = As
+        A0[r:r + k, :n_p] = Bs @ plant.C_sensor[j:j + 1]
+        Cv[j, r:r + k] = Cs[0]
+        Cv[j, :n_p] += Ds[0, 0] * plant.C_sensor[j]
+        r += k
+
+    def pad_rows(B: np.ndarray) -> np.ndarray:
+        return np.vstack([B, np.zeros((n_s, B.shape[1]), dtype=B.dtype)])
+
+    def pad_cols(C: np.ndarray) -> np.ndarray:
+        return np.hstack([C, np.zeros((C.shape[0], n_s), dtype=C.dtype)])
+
+    return SensedPlant(
+        A0=A0, A1=A1,
+        B_current=pad_rows(plant.B_current),
+        B_force=pad_rows(plant.B_force),
+        C_voltage=Cv,
+        C_sensor=pad_cols(plant.C_sensor),
+        C_nodes=pad_cols(plant.C_nodes),
+        n_plant=n_p,
+        plant=plant,
+    )
+
+
+def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation: expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]]."""
+    n, m = A.shape[0], B.shape[1]
+    aug = np.zeros((n + m, n + m), dtype=np.result_type(A, B, complex))
+    aug[:n, :n] = A * dt
+    aug[:n, n:] = B * dt
+    E = la.expm(aug)
+    return E[:n, :n], E[:n, n:]
+
+
+@dataclass(frozen=True)
+class SampledStep:
+    """x_{k+1} = Ad x_k + Bd i_k + Bn (static) + Bu p_k, p_{k+1} = rot p_k, at one speed."""
+
+    Ad: np.ndarray
+    Bd: np.ndarray  # per ampere of held current
+    b_static: np.ndarray  # effect of one sample of the (constant) static force
+    b_unbalance: np.ndarray  # effect of one sample of the unbalance, per unit phasor p_k
+    rotation: complex  # e^{j Omega dt}
+    speed: float
+    dt: float
+
+
+def sample(sensed: SensedPlant, speed: float, dt: float, f_static: np.ndarray,
+           f_unbalance: np.ndarray) -> SampledStep:
+    """Exact step of the sensed plant at constant ``speed`` [rad/s] over ``dt`` [s].
+
+    The unbalance phasor ``p`` (state, ``p' = j Omega p``, ``p_0 = 1`` at t = 0) and the
+    constant static force are part of the exponential, so no input is approximated but
+    the coil current, which the amplifier model of the controller holds.
+    """
+    n, nb = sensed.n_states, sensed.B_current.shape[1]
+    A = np.zeros((n + 1, n + 1), dtype=complex)
+    A[:n, :n] = sensed.A(speed)
+    A[:n, n] = speed**2 * (sensed.B_force @ f_unbalance)
+    A[n, n] = 1j * speed
+    B = np.zeros((n + 1, nb + 1), dtype=complex)
+    B[:n, :nb] = sensed.B_current
+    B[:n, nb] = sensed.B_force @ f_static
+    Ad, Bd = zoh(A, B, dt)
+    return SampledStep(
+        Ad=Ad[:n, :n], Bd=Bd[:n, :nb], b_static=Bd[:n, nb], b_unbalance=Ad[:n, n],
+        rotation=complex(Ad[n, n]), speed=float(speed), dt=float(dt),
+    )
+
+
+class SampledPlant:
+    """The plant the model node steps: held currents in, sensor voltages and node
+    displacements out. Recomputes the exact step when the speed changes."""
+
+    def __init__(self, machine: Machine, dt: float, speed: float = 0.0) -> None:
+        if not dt > 0:
+            raise ValueError(f"dt: must be > 0 s, got {dt}")
+        self.machine = machine
+        self.sensed = sensed_plant(machine)
+        self.dt = float(dt)
+        model = self.sensed.plant.model
+        self.f_static = static_force(machine, model)
+        self.f_unbalance = unbalance_force(machine, model)
+        self.x = np.zeros(self.sensed.n_states, dtype=complex)
+        self.phasor = 1.0 + 0j
+        self.t = 0.0
+        self._step = sample(self.sensed, speed, self.dt, self.f_static, self.f_unbalance)
+
+    @property
+    def speed(self) -> float:
+        return self._step.speed
+
+    def set_speed(self, speed: float) -> None:
+        """Change the spin speed [rad/s]; rebuilds the exact step if it differs."""
+        if speed != self._step.speed:
+            self._step = sample(self.sensed, speed, self.dt, self.f_static, self.f_unbalance)
+
+    def step(self, current: np.ndarray) -> None:
+        """Advance one sample with the complex control currents ``current`` [A] held."""
+        s = self._step
+        self.x = s.Ad @ self.x + s.Bd @ current + s.b_static + s.b_unbalance * self.phasor
+        self.phasor *= s.rotation
+        self.t += self.dt
+
+    def voltages(self) -> np.ndarray:
+        """Complex sensor outputs v = v_x + j v_y [V], one per bearing."""
+        return self.sensed.C_voltage @ self.x
+
+    def sensor_displacements(self) -> np.ndarray:
+        """Complex displacement at each sensor [m]."""
+        return self.sensed.C_sensor @ self.x
+
+    def node_displacements(self) -> np.ndarray:
+        """Complex translation of every rotor node [m]."""
+        return self.sensed.C_nodes @ self.x
