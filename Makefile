@@ -1,0 +1,105 @@
+# Build, setup and run targets. `make demo` and `make test` are the two commands
+# a new user needs; both set everything up first (venv + pinned wheels + colcon build).
+#
+#   make setup   .venv (Python 3.11) with requirements.txt, then colcon build of ros2_ws
+#   make demo    setup, then run the demo on config/machines
+#   make test    setup, then the whole pytest suite
+#   make lint    ruff check .
+#   make bench   setup, then every benchmarks/*.py
+#   make clean   remove build/ install/ log/ and caches (keeps .venv)
+#   make distclean  clean, and remove .venv too
+#
+# A second `make setup` with nothing changed only checks two stamp files.
+
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := help
+MAKEFLAGS += --no-builtin-rules
+.DELETE_ON_ERROR:
+
+# Default DDS discovery multicasts on the network interface: keep ROS on this host.
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+
+VENV    := .venv
+PY      := $(VENV)/bin/python
+PIP     := $(PY) -m pip --disable-pip-version-check
+COLCON  := $(VENV)/bin/colcon
+PKGS    := amb_model amb_controller amb_analysis
+SRC_DIR := ros2_ws/src
+
+# The packages are importable from source, the same way pytest sees them
+# (pyproject.toml `pythonpath`); absolute so node processes started from
+# another working directory find them too.
+PKG_PYTHONPATH := $(subst $(eval) ,:,$(foreach p,$(PKGS),$(CURDIR)/$(SRC_DIR)/$(p)))
+export PYTHONPATH := $(PKG_PYTHONPATH)$(if $(PYTHONPATH),:$(PYTHONPATH))
+
+# Interpreter for a new venv: python3.11, else python3 if that is 3.11.
+PYTHON ?= $(shell if command -v python3.11 >/dev/null 2>&1; then command -v python3.11; \
+  elif python3 -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null; \
+  then command -v python3; fi)
+
+# Everything the colcon build reads. With --symlink-install the installed
+# packages point at the sources, but a new module or entry point still wants a
+# rebuild, so any change under the packages re-runs colcon (a few seconds).
+PKG_FILES := $(shell find $(SRC_DIR) -type f \( -name package.xml -o -name setup.py \
+  -o -name setup.cfg -o -name '*.py' -o -path '*/resource/*' \) \
+  -not -path '*/__pycache__/*' -not -path '*.egg-info/*' 2>/dev/null)
+
+.PHONY: help setup venv build demo test lint bench clean distclean
+
+help:
+	@sed -n 's/^#   //p' $(firstword $(MAKEFILE_LIST))
+
+setup: $(VENV)/.stamp install/.stamp
+
+venv: $(VENV)/.stamp
+
+build: install/.stamp
+
+$(VENV)/.stamp: requirements.txt
+	@rm -f $@
+	@if [ -z "$(PYTHON)" ]; then \
+	  echo "error: Python 3.11 not found (need python3.11, or python3 being 3.11)" >&2; exit 1; fi
+	@if ! $(PY) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' 2>/dev/null; then \
+	  echo "creating $(VENV) with $(PYTHON)"; rm -rf $(VENV); "$(PYTHON)" -m venv $(VENV); fi
+	$(PIP) install -q -r requirements.txt
+	@# The rerun viewer/CLI collects usage analytics unless told not to (written
+	@# once to the user's rerun config; the RERUN_ANALYTICS variable does not do it).
+	@if [ -x $(VENV)/bin/rerun ]; then $(VENV)/bin/rerun analytics disable >/dev/null 2>&1 || true; fi
+	@touch $@
+
+install/.stamp: $(VENV)/.stamp $(PKG_FILES)
+	@rm -f $@
+	$(COLCON) --log-base log build --base-paths $(SRC_DIR) --build-base build \
+	  --install-base install --symlink-install --event-handlers console_cohesion- summary+
+	@# A package.xml that fails validation is silently built as plain Python: refuse that.
+	@for p in $(PKGS); do \
+	  grep -q "Building ROS package in '[^']*/$$p' with build type 'ament_python'" \
+	    log/latest_build/logger_all.log \
+	    || { echo "error: colcon did not build $$p as ament_python (see log/latest_build)" >&2; exit 1; }; \
+	  test -e install/$$p/share/ament_index/resource_index/packages/$$p \
+	    || { echo "error: install/$$p lacks its ament index marker" >&2; exit 1; }; \
+	done
+	@touch $@
+
+demo: setup
+	$(PY) -m amb_analysis.demo config/machines
+
+test: setup
+	$(PY) -m pytest -q
+
+lint: $(VENV)/.stamp
+	$(VENV)/bin/ruff check .
+
+bench: setup
+	@shopt -s nullglob; files=(benchmarks/*.py); \
+	if [ $${#files[@]} -eq 0 ]; then echo "no benchmarks in benchmarks/"; exit 0; fi; \
+	for f in "$${files[@]}"; do echo "== $$f"; $(PY) "$$f"; done
+
+clean:
+	rm -rf build install log out .pytest_cache .ruff_cache
+	find . -path ./$(VENV) -prune -o \( -name __pycache__ -o -name '*.egg-info' \) -type d -print0 \
+	  | xargs -0 rm -rf
+
+distclean: clean
+	rm -rf $(VENV)
