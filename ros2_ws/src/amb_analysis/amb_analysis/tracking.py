@@ -58,7 +58,7 @@ def track_modes(
         W = la.inv(V, check_finite=False)
         P = np.abs(V * W.T)  # P[k, j] = |v_kj w_jk|
         ctrl = P[controller_states].sum(axis=0) / P.sum(axis=0)
-        slope = np.einsum("ij,jk,ki->i", W, A1, V)
+        slope = np.einsum("ij,ji->i", W, A1 @ V)  # ds/dp = w^H A1 v
         U = _correlation_vectors(V, s, n_velocity)
         if prev is None:
             order = np.lexsort((s.imag, np.abs(s.imag)))
