@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -59,34 +60,36 @@ def best_of(fn, repeat: int = 3) -> float:
     return min(times)
 
 
+def measure(n_el: int, reduced: bool, n_campbell: int, n_unbalance: int) -> tuple:
+    """One table row: build, sweep and bare linear-algebra times for one rotor."""
+    m = rotor(n_el, reduced)
+    loop = aa.closed_loop(m)
+    speeds_c = np.linspace(0.0, 3000.0, n_campbell)
+    speeds_u = np.linspace(10.0, 3000.0, n_unbalance)
+    repeat = 3 if loop.n_states < 200 else 1
+    t_build = best_of(lambda: aa.closed_loop(m), repeat)
+    t_camp = best_of(lambda: aa.campbell(m, speeds_c), repeat)
+    t_bare_eig = best_of(lambda: [la.eigvals(loop.A(w)) for w in speeds_c], repeat)
+    t_unb = best_of(lambda: aa.unbalance_response(m, speeds_u, [n_el // 2]), repeat)
+    b = loop.B_force @ loop.unbalance_force(m)
+    eye = np.eye(loop.n_states)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", la.LinAlgWarning)
+        t_bare_solve = best_of(
+            lambda: [la.solve(1j * w * eye - loop.A(w), w**2 * b) for w in speeds_u], repeat)
+    print(".", end="", flush=True)
+    return (n_el, "reduced" if reduced else "full", loop.n_states, t_build,
+            t_camp / n_campbell * 1e3, t_bare_eig / n_campbell * 1e3, t_camp / t_bare_eig,
+            t_unb / n_unbalance * 1e6, t_bare_solve / n_unbalance * 1e6, t_unb / t_bare_solve)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer speeds (smoke run)")
     args = parser.parse_args()
     n_campbell, n_unbalance = (10, 50) if args.quick else (100, 1000)
-    rows = []
-    for n_el in (20, 200):
-        for reduced in (True, False):
-            m = rotor(n_el, reduced)
-            loop = aa.closed_loop(m)
-            speeds_c = np.linspace(0.0, 3000.0, n_campbell)
-            speeds_u = np.linspace(10.0, 3000.0, n_unbalance)
-            repeat = 3 if loop.n_states < 200 else 1
-            t_build = best_of(lambda m=m: aa.closed_loop(m), repeat)
-            t_camp = best_of(lambda m=m: aa.campbell(m, speeds_c), repeat)
-            t_bare_eig = best_of(lambda loop=loop: [la.eigvals(loop.A(w)) for w in speeds_c],
-                                 repeat)
-            t_unb = best_of(lambda m=m: aa.unbalance_response(m, speeds_u, [n_el // 2]), repeat)
-            b = loop.B_force @ loop.unbalance_force(m)
-            eye = np.eye(loop.n_states)
-            t_bare_solve = best_of(
-                lambda loop=loop, b=b, eye=eye: [la.solve(1j * w * eye - loop.A(w), w**2 * b)
-                                                 for w in speeds_u], repeat)
-            rows.append((n_el, "reduced" if reduced else "full", loop.n_states, t_build,
-                         t_camp / n_campbell * 1e3, t_bare_eig / n_campbell * 1e3,
-                         t_camp / t_bare_eig, t_unb / n_unbalance * 1e6,
-                         t_bare_solve / n_unbalance * 1e6, t_unb / t_bare_solve))
-            print(".", end="", flush=True)
+    rows = [measure(n_el, reduced, n_campbell, n_unbalance)
+            for n_el in (20, 200) for reduced in (True, False)]
     print()
     head = ("elements", "model", "states", "build s", "campbell ms/speed", "eigvals ms",
             "ratio", "unbalance us/speed", "solve us", "ratio")

@@ -205,7 +205,8 @@ def _sweep(machine: Machine, speeds, progress=None):
     loop = closed_loop(machine)
     speeds = np.asarray(speeds, dtype=float)
     if speeds.ndim != 1 or speeds.size == 0:
-        raise ValueError(f"speeds: expected a non-empty 1-D array of rad/s, got shape {speeds.shape}")
+        raise ValueError(f"speeds: expected a non-empty 1-D array of rad/s, "
+                         f"got shape {speeds.shape}")
     modes = track_modes(loop.A0, loop.A1, speeds, loop.controller_states,
                         n_velocity=loop.plant.n_modes, progress=progress)
     kinds = mode_kinds(modes.eigenvalues, modes.controller_share)

@@ -189,8 +189,7 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], gain: float = 1.0) -
 
 def closed_loop(machine: Machine, gain: float = 1.0) -> ClosedLoop:
     """Build A_CL(Omega) for a machine: assembly, reduction and realisation, once."""
-    if not machine.magnetic_bearings:
-        raise ValueError("machine has no magnetic_bearings: there is no loop to close")
+    # A machine without magnetic bearings gives the mechanical model alone (no loop states).
     plant = modal_plant(machine, bearings=True)
     loops = [BearingLoop.from_machine(b) for b in machine.magnetic_bearings]
     return close_loop(plant, loops, gain)

@@ -12,6 +12,7 @@ from amb_model.machine import Machine
 
 from . import export
 from .closed_loop import closed_loop
+from .conditioning import sweep_warnings
 
 
 @dataclass(frozen=True)
@@ -138,11 +139,12 @@ def unbalance_response(machine: Machine, speeds, nodes=None, progress=None) -> U
     out = np.vstack([loop.C_nodes[list(nodes)], loop.C_sensor, loop.C_current])
     eye = np.eye(loop.n_states)
     result = np.empty((speeds.size, out.shape[0]), dtype=complex)
-    for i, w in enumerate(speeds):
-        zeta = la.solve(1j * w * eye - loop.A0 - w * loop.A1, w**2 * b, check_finite=False)
-        result[i] = out @ zeta
-        if progress is not None:
-            progress(i + 1, speeds.size)
+    with sweep_warnings("unbalance_response"):
+        for i, w in enumerate(speeds):
+            zeta = la.solve(1j * w * eye - loop.A0 - w * loop.A1, w**2 * b, check_finite=False)
+            result[i] = out @ zeta
+            if progress is not None:
+                progress(i + 1, speeds.size)
     nn, nb = len(nodes), len(loop.loops)
     return UnbalanceResponse(
         speeds=speeds,

@@ -21,6 +21,7 @@ from scipy.optimize import minimize_scalar
 
 from . import export
 from .closed_loop import closed_loop
+from .conditioning import sweep_warnings
 
 #: ISO 14839-3 zone limits on the peak of |S| (A < 3, B 3-4, C 4-5, D > 5).
 ZONE_LIMITS = ((3.0, "A"), (4.0, "B"), (5.0, "C"))
@@ -112,13 +113,14 @@ def sensitivity(
         w = 2 * np.pi * freq
         return 1.0 + C @ la.solve(1j * w * eye - A, B, check_finite=False)
 
-    S = np.array([S_at(x) for x in f])
-    k = int(np.argmax(np.abs(S)))
-    peak, peak_f = float(abs(S[k])), float(f[k])
-    if 0 < k < f.size - 1:  # refine between the neighbours of the grid maximum
-        res = minimize_scalar(lambda x: -abs(S_at(x)), bounds=(f[k - 1], f[k + 1]),
-                              method="bounded", options={"xatol": 1e-9 * f[k]})
-        if -res.fun > peak:
-            peak, peak_f = float(-res.fun), float(res.x)
+    with sweep_warnings("sensitivity"):
+        S = np.array([S_at(x) for x in f])
+        k = int(np.argmax(np.abs(S)))
+        peak, peak_f = float(abs(S[k])), float(f[k])
+        if 0 < k < f.size - 1:  # refine between the neighbours of the grid maximum
+            res = minimize_scalar(lambda x: -abs(S_at(x)), bounds=(f[k - 1], f[k + 1]),
+                                  method="bounded", options={"xatol": 1e-9 * f[k]})
+            if -res.fun > peak:
+                peak, peak_f = float(-res.fun), float(res.x)
     return Sensitivity(bearing, axis, float(speed), f, S, peak, peak_f, iso_zone(peak),
                        machine.name)

@@ -86,7 +86,7 @@ def mode_kinds(eigenvalues: np.ndarray, controller_share: np.ndarray) -> tuple[s
     for j in range(eigenvalues.shape[1]):
         s = eigenvalues[:, j]
         w = np.median(s.imag)
-        if abs(w) <= 1e-6 * max(np.median(np.abs(s)), 1e-12):
+        if abs(w) <= 1e-3 * max(np.median(np.abs(s)), 1e-12):  # |Im s| < 0.1 % of |s|
             direction = "real"
         else:
             direction = "forward" if w > 0 else "backward"

@@ -259,7 +259,10 @@ class ModelSettings(_Section):
 
 
 class Machine(_Section):
-    """A validated machine description (API.md). Build with :meth:`from_yaml` or :meth:`from_dict`."""
+    """A validated machine description (API.md).
+
+    Build with :meth:`from_yaml` or :meth:`from_dict`.
+    """
 
     name: str = "machine"
     materials: dict[str, Material] = Field(min_length=1)
