@@ -9,9 +9,10 @@ a = +-0.25 m, shaft numerically rigid and light. Forward whirl lines meet 1x at
 Backward lines never meet 1x.
 """
 
-import amb_analysis as aa
 import numpy as np
 import pytest
+
+import amb_analysis as aa
 from amb_model.machine import Machine
 
 M, JP, JT, K, A = 122.7, 0.6134, 2.8625, 1.0e6, 0.25

@@ -8,9 +8,10 @@ and the derivative action pumps energy in: the mode goes unstable while the rigi
 modes stay stable. The monotone trend is the effect, not a tuning accident.
 """
 
-import amb_analysis as aa
 import numpy as np
 import pytest
+
+import amb_analysis as aa
 from amb_model.machine import Machine
 from amb_model.plant import modal_plant
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from amb_controller.laws import controller_tf, first_order_lag
 from amb_controller.transfer_function import StateSpace
 from amb_model.loads import static_force, unbalance_force

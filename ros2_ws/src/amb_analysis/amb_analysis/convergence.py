@@ -6,10 +6,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from amb_model.machine import Machine
+import scipy.linalg as la
 from scipy.optimize import linear_sum_assignment
 
-from .eigen import eigenvalues
+from amb_model.machine import Machine
+from amb_model.plant import modal_plant
+
+from .closed_loop import closed_loop as build_closed_loop
 
 
 @dataclass(frozen=True)
@@ -38,8 +41,12 @@ def modal_convergence(machine: Machine, n_modes, speed: float = 0.0,
     """Eigenvalues at ``speed`` for each retained-mode count in ``n_modes`` (ascending; the
     last run, e.g. ``None`` = all modes, is the reference). Modes of interest: reference
     eigenvalues with |Im s| < ``max_frequency`` [rad/s] (default: the lowest run's band)."""
-    counts = list(n_modes)
-    runs = [eigenvalues(machine.with_model(n_modes=n), speed, closed_loop) for n in counts]
+    runs, resolved = [], []
+    for n in n_modes:
+        m = machine.with_model(n_modes=n)
+        system = build_closed_loop(m) if closed_loop else modal_plant(m, bearings=False)
+        runs.append(la.eigvals(system.A(speed)))
+        resolved.append(system.plant.n_modes if closed_loop else system.n_modes)
     ref_all = runs[-1]
     if max_frequency is None:
         first = runs[0]
@@ -50,5 +57,5 @@ def modal_convergence(machine: Machine, n_modes, speed: float = 0.0,
         cost = np.abs(ref[:, None] - s[None, :])
         rows, cols = linear_sum_assignment(cost)
         matched.append(s[cols[np.argsort(rows)]])
-    resolved = tuple(len(r) if n is None else n for n, r in zip(counts, runs, strict=True))
-    return ModalConvergence(resolved, float(speed), float(max_frequency), tuple(matched), ref)
+    return ModalConvergence(tuple(resolved), float(speed), float(max_frequency), tuple(matched),
+                            ref)

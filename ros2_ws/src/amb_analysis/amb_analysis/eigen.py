@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg as la
+
 from amb_model.machine import Machine
 from amb_model.plant import modal_plant
 

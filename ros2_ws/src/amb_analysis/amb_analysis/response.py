@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg as la
+
 from amb_model.machine import Machine
 
 from . import export

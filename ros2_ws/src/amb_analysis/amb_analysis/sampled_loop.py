@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg as la
+
 from amb_controller.discrete import DiscreteController
 from amb_model.machine import Machine, MagneticBearing
 from amb_model.sampled import SampledStep, sample, sensed_plant

@@ -16,8 +16,9 @@ from typing import Any, Literal
 
 import numpy as np
 import scipy.linalg as la
-from amb_model.machine import Machine
 from scipy.optimize import minimize_scalar
+
+from amb_model.machine import Machine
 
 from . import export
 from .closed_loop import closed_loop
