@@ -50,6 +50,11 @@ class Material(_Section):
                 raise ValueError(
                     f"E, G and nu disagree: E/(2(1+nu)) = {g:.6g} but G = {self.G:.6g}"
                 )
+        if not -1.0 < self.poisson_ratio < 0.5:
+            raise ValueError(
+                f"E and G imply nu = E/(2G) - 1 = {self.poisson_ratio:.4g}, "
+                "expected -1 < nu < 0.5"
+            )
         return self
 
     @property
