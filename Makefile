@@ -20,6 +20,12 @@ MAKEFLAGS += --no-builtin-rules
 # Default DDS discovery multicasts on the network interface: keep ROS on this host.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 
+# The state matrices here are small (tens to hundreds of states) and the machine has two
+# cores shared with the node processes of the integration tests: threaded BLAS only adds
+# contention (measured: 38 s against 8 s for the validation tests under load).
+export OPENBLAS_NUM_THREADS ?= 1
+export OMP_NUM_THREADS ?= 1
+
 VENV    := .venv
 PY      := $(VENV)/bin/python
 PIP     := $(PY) -m pip --disable-pip-version-check
