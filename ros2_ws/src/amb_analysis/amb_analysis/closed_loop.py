@@ -8,7 +8,8 @@ amplifier ``ka/(tau_a s + 1)`` -> control current ``i_c`` -> actuator force
 stiffness ``ki ka kc ksens - ks``).
 
 State order of the closed loop: plant modal states ``[eta', eta]``, then per
-bearing the sensor, controller and amplifier states. ``A_CL(Omega) = A0 + Omega
+bearing the sensor, controller and amplifier states, each scaled by a power of 2
+(diagonal balancing, ``ClosedLoop.scaling``). ``A_CL(Omega) = A0 + Omega
 A1``: everything that does not depend on speed is built once.
 """
 
@@ -17,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as la
 
 from amb_controller.laws import controller_tf, first_order_lag
 from amb_controller.transfer_function import StateSpace
@@ -104,6 +106,7 @@ class ClosedLoop:
     plant: ModalPlant
     loops: tuple[BearingLoop, ...]
     gain: float
+    scaling: np.ndarray  # zeta = scaling * zeta': the diagonal balancing of the states
 
     @property
     def n_states(self) -> int:
@@ -125,10 +128,12 @@ class ClosedLoop:
         return unbalance_force(machine, self.plant.model)
 
 
-def close_loop(plant: ModalPlant, loops: list[BearingLoop], gain: float = 1.0) -> ClosedLoop:
+def close_loop(plant: ModalPlant, loops: list[BearingLoop], gain: float = 1.0,
+               scaling: np.ndarray | None = None) -> ClosedLoop:
     """Series then feedback connection of plant and bearing chains (eq. 22-23, Fig. 2).
 
     ``gain`` multiplies every controller's output (root locus against loop gain).
+    ``scaling``: the diagonal state scaling to use (default: balance this loop's A0).
     """
     np_ = plant.n_states
     sen = _block_diag([b.sensor for b in loops])
@@ -171,20 +176,29 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], gain: float = 1.0) -
     def pad(C: np.ndarray) -> np.ndarray:
         return np.hstack([C, np.zeros((C.shape[0], n - np_))])
 
+    # Diagonal balancing (exact powers of 2): zeta = D zeta'. Modal velocities, modal
+    # displacements and loop states differ by many decades; balancing keeps the sweeps'
+    # solves well conditioned. Eigenvalues, participation and every output are unchanged.
+    if scaling is None:
+        _, (scaling, _) = la.matrix_balance(A0, permute=False, separate=True)
+    d = scaling
+    left, right = 1.0 / d[:, None], d[None, :]
+
     return ClosedLoop(
-        A0=A0,
-        A1=A1,
-        B_force=np.vstack([plant.B_force, np.zeros((n - np_, plant.B_force.shape[1]))]),
-        C_sensor=pad(plant.C_sensor),
-        C_nodes=pad(plant.C_nodes),
-        B_disturbance=Bd,
-        C_amp_input=vc,
-        C_current=i_c,
+        A0=A0 * left * right,
+        A1=A1 * left * right,
+        B_force=np.vstack([plant.B_force, np.zeros((n - np_, plant.B_force.shape[1]))]) * left,
+        C_sensor=pad(plant.C_sensor) * right,
+        C_nodes=pad(plant.C_nodes) * right,
+        B_disturbance=Bd * left,
+        C_amp_input=vc * right,
+        C_current=i_c * right,
         D_amp_input=np.eye(len(loops)),
         n_plant=np_,
         plant=plant,
         loops=tuple(loops),
         gain=gain,
+        scaling=d,
     )
 
 
@@ -197,5 +211,6 @@ def closed_loop(machine: Machine, gain: float = 1.0) -> ClosedLoop:
 
 
 def with_gain(loop: ClosedLoop, gain: float) -> ClosedLoop:
-    """The same loop with another overall gain factor (reuses the plant)."""
-    return close_loop(loop.plant, list(loop.loops), gain)
+    """The same loop with another overall gain factor (same plant, same state scaling, so
+    the two state matrices can be compared and combined)."""
+    return close_loop(loop.plant, list(loop.loops), gain, loop.scaling)

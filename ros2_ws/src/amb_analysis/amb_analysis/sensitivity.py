@@ -116,11 +116,15 @@ def sensitivity(
 
     with sweep_warnings("sensitivity"):
         S = np.array([S_at(x) for x in f])
-        k = int(np.argmax(np.abs(S)))
-        peak, peak_f = float(abs(S[k])), float(f[k])
-        if 0 < k < f.size - 1:  # refine between the neighbours of the grid maximum
-            res = minimize_scalar(lambda x: -abs(S_at(x)), bounds=(f[k - 1], f[k + 1]),
-                                  method="bounded", options={"xatol": 1e-9 * f[k]})
+        mag = np.abs(S)
+        k = int(np.argmax(mag))
+        peak, peak_f = float(mag[k]), float(f[k])
+        # refine between the grid neighbours of the five highest local maxima: a sharp
+        # resonance can peak between grid points above the grid's own maximum
+        inner = np.flatnonzero((mag[1:-1] >= mag[:-2]) & (mag[1:-1] >= mag[2:])) + 1
+        for i in inner[np.argsort(mag[inner])[::-1][:5]]:
+            res = minimize_scalar(lambda x: -abs(S_at(x)), bounds=(f[i - 1], f[i + 1]),
+                                  method="bounded", options={"xatol": 1e-9 * f[i]})
             if -res.fun > peak:
                 peak, peak_f = float(-res.fun), float(res.x)
     return Sensitivity(bearing, axis, float(speed), f, S, peak, peak_f, iso_zone(peak),
