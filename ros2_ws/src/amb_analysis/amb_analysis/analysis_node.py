@@ -1,0 +1,164 @@
+"""ROS 2 node of the analyses: one std_srvs/Trigger service per analysis of ``amb_analysis``.
+
+Settings are node parameters (speeds in rpm at this edge); results are written under
+``output_dir`` only (CSV, JSON, PNG, .rrd) and the response message is a short JSON
+summary naming the files. Services: ``~/compute_campbell``, ``~/compute_unbalance_response``,
+``~/compute_static_response``, ``~/compute_root_locus``, ``~/compute_eigen_loci``,
+``~/compute_sensitivity``. A failure answers ``success=False`` with the reason.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+import amb_analysis as aa
+from amb_model.machine import Machine
+
+RPM = math.pi / 30
+
+PARAMETERS = {
+    "machine": ("", "machine description file (YAML, API.md)"),
+    "output_dir": ("out/analysis", "every result file goes under this directory"),
+    "speed_min_rpm": (0.0, "sweep start [rpm]"),
+    "speed_max_rpm": (30000.0, "sweep end [rpm]"),
+    "n_speeds": (61, "sweep points"),
+    "speed_rpm": (0.0, "speed of root locus, static response and sensitivity [rpm]"),
+    "nodes": ([-1], "unbalance response nodes; [-1] = the bearings' sensor nodes"),
+    "gain_min": (0.1, "root locus: smallest loop gain factor"),
+    "gain_max": (3.0, "root locus: largest loop gain factor"),
+    "n_gains": (60, "root locus points"),
+    "n_modes": (0, "retained modes, 0 = the machine file's model.n_modes"),
+    "bearing": ("", "sensitivity: bearing name, empty = every bearing"),
+    "frequency_max_hz": (3000.0, "sensitivity: highest frequency [Hz]"),
+    "n_frequencies": (400, "sensitivity: frequency points"),
+}
+
+
+class AnalysisNode(Node):
+    def __init__(self) -> None:
+        super().__init__("amb_analysis")
+        for name, (default, text) in PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=text,
+                                                                      dynamic_typing=True))
+        for name in ("campbell", "unbalance_response", "static_response", "root_locus",
+                     "eigen_loci", "sensitivity"):
+            self.create_service(Trigger, f"~/compute_{name}", self._handler(name))
+
+    def _handler(self, name: str):
+        def handle(request, response):
+            try:
+                files, summary = getattr(self, f"_{name}")(self._params())
+                response.success = True
+                response.message = json.dumps({"analysis": name, "files": files,
+                                               "summary": summary}, default=str)
+            except Exception as exc:  # the answer carries the reason; the node stays up
+                response.success = False
+                response.message = json.dumps({"analysis": name, "error": str(exc)})
+                self.get_logger().warn(f"{name}: {exc}")
+            return response
+        return handle
+
+    def _params(self) -> dict:
+        p = {n: self.get_parameter(n).value for n in PARAMETERS}
+        if not p["machine"]:
+            raise ValueError("machine: no machine file given (parameter 'machine')")
+        m = Machine.from_yaml(p["machine"])
+        if int(p["n_modes"]) > 0:
+            m = m.with_model(n_modes=int(p["n_modes"]))
+        p["m"] = m
+        p["out"] = Path(p["output_dir"])
+        if int(p["n_speeds"]) < 2 or float(p["speed_max_rpm"]) <= float(p["speed_min_rpm"]):
+            raise ValueError("speed range: need n_speeds >= 2 and speed_max_rpm > speed_min_rpm")
+        p["speeds"] = np.linspace(float(p["speed_min_rpm"]), float(p["speed_max_rpm"]),
+                                  int(p["n_speeds"])) * RPM
+        return p
+
+    def _write(self, result, out: Path, stem: str) -> list[str]:
+        """CSV, JSON, PNG and .rrd of a result, as far as the result offers them."""
+        out.mkdir(parents=True, exist_ok=True)
+        files = [str(result.to_csv(out / f"{stem}.csv")), str(result.to_json(out / f"{stem}.json"))]
+        try:
+            files.append(str(result.plot(out / f"{stem}.png")))
+        except (ImportError, AttributeError) as exc:
+            self.get_logger().warn(f"{stem}: no figure ({exc})")
+        try:
+            from .rerun_views import recording_to_file
+
+            rec = recording_to_file(out / f"{stem}.rrd", application_id=f"amb_{stem}")
+            result.log_to(rec)
+            rec.disconnect()
+            files.append(str(out / f"{stem}.rrd"))
+        except (ImportError, AttributeError) as exc:
+            self.get_logger().warn(f"{stem}: no rerun recording ({exc})")
+        return files
+
+    def _campbell(self, p):
+        r = aa.campbell(p["m"], p["speeds"])
+        return self._write(r, p["out"], "campbell"), {
+            "critical_speeds_rpm": (np.asarray(r.critical_speeds) / RPM).tolist()}
+
+    def _eigen_loci(self, p):
+        r = aa.eigen_loci(p["m"], p["speeds"])
+        return self._write(r, p["out"], "eigen_loci"), {"n_modes": int(r.eigenvalues.shape[1])}
+
+    def _unbalance_response(self, p):
+        nodes = [int(n) for n in p["nodes"]]
+        if nodes == [-1]:
+            nodes = sorted({b.sensor_node for b in p["m"].magnetic_bearings})
+        r = aa.unbalance_response(p["m"], p["speeds"], nodes)
+        return self._write(r, p["out"], "unbalance_response"), {"peaks": r.peaks()}
+
+    def _static_response(self, p):
+        r = aa.static_response(p["m"], float(p["speed_rpm"]) * RPM)
+        return self._write(r, p["out"], "static_response"), {
+            "max_displacement_m": float(np.abs(r.displacement).max())}
+
+    def _root_locus(self, p):
+        gains = np.linspace(float(p["gain_min"]), float(p["gain_max"]), int(p["n_gains"]))
+        r = aa.root_locus(p["m"], float(p["speed_rpm"]) * RPM, gains)
+        return self._write(r, p["out"], "root_locus"), {
+            "stability_limits": np.asarray(r.stability_limits()).tolist()}
+
+    def _sensitivity(self, p):
+        names = [p["bearing"]] if p["bearing"] else [b.name for b in p["m"].magnetic_bearings]
+        f = np.linspace(1.0, float(p["frequency_max_hz"]), int(p["n_frequencies"]))
+        files, summary = [], {}
+        for name in names:
+            r = aa.sensitivity(p["m"], name, f, speed=float(p["speed_rpm"]) * RPM)
+            files += self._write(r, p["out"], f"sensitivity_{name}")
+            summary[name] = {"peak": r.peak, "peak_frequency_hz": r.peak_frequency_hz,
+                             "zone": r.zone}
+        return files, summary
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = AnalysisNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        if rclpy.ok():  # a callback caught mid-shutdown by SIGINT is not an error
+            raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,148 @@
+"""ROS 2 node: the orbit of each bearing and the displacement time series, to rerun.
+
+Subscribes ``/amb/sensors`` (and ``/amb/speed``). Samples are buffered in numpy arrays
+and sent with ``send_columns`` at ``flush_rate`` Hz (never one log call per sample):
+``orbit/<bearing>`` Points2D (x, y in um) and ``displacement/<axis>`` Scalars (um), on the
+timeline ``time`` (sample stamp), plus ``speed_rpm``. ``output``: a ``.rrd`` path, ``spawn``
+(native viewer) or ``web`` (gRPC + web viewer; the rerun servers are local, open the
+printed 127.0.0.1 address).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import rclpy
+import rerun as rr
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+PARAMETERS = {
+    "output": ("out/orbits.rrd", ".rrd file, 'spawn' (native viewer) or 'web' (127.0.0.1)"),
+    "flush_rate": (20.0, "send_columns batches per second [Hz]"),
+    "web_port": (9090, "web viewer port (output: web)"),
+    "grpc_port": (9876, "rerun gRPC port (output: web)"),
+    "capacity": (200000, "buffered samples before a forced flush"),
+}
+
+
+class OrbitBuffer:
+    """Samples of every axis since the last flush (plain numpy, no ROS)."""
+
+    def __init__(self, capacity: int) -> None:
+        self.capacity = int(capacity)
+        self.names: list[str] | None = None
+        self.n = 0
+
+    def add(self, t: float, names, values) -> bool:
+        if self.names is None:
+            self.names = list(names)
+            self.t = np.empty(self.capacity)
+            self.v = np.empty((self.capacity, len(self.names)))
+        if len(values) != len(self.names):
+            return False
+        self.t[self.n] = t
+        self.v[self.n] = values
+        self.n += 1
+        return self.n >= self.capacity
+
+    def take(self) -> tuple[np.ndarray, np.ndarray]:
+        t, v = self.t[:self.n].copy(), self.v[:self.n].copy()
+        self.n = 0
+        return t, v
+
+
+def log_columns(rec: rr.RecordingStream, names: list[str], t: np.ndarray, v: np.ndarray) -> None:
+    """One send_columns per entity for a batch of samples (``v`` in m, logged in um)."""
+    times = [rr.TimeColumn("time", duration=t)]
+    um = v * 1e6
+    for j, name in enumerate(names):
+        rec.send_columns(f"displacement/{name}", indexes=times,
+                         columns=rr.Scalars.columns(scalars=um[:, j]))
+    bearings = sorted({n.rsplit(".", 1)[0] for n in names}, key=lambda b: names.index(f"{b}.x"))
+    for b in bearings:
+        ix, iy = names.index(f"{b}.x"), names.index(f"{b}.y")
+        xy = np.column_stack([um[:, ix], um[:, iy]])
+        rec.send_columns(f"orbit/{b}", indexes=times,
+                         columns=rr.Points2D.columns(positions=xy, radii=np.full(len(t), 0.05)))
+
+
+class OrbitViewer(Node):
+    def __init__(self) -> None:
+        super().__init__("amb_orbit_viewer")
+        for name, (default, text) in PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=text,
+                                                                      dynamic_typing=True))
+        p = {n: self.get_parameter(n).value for n in PARAMETERS}
+        self.rec = rr.RecordingStream("amb_orbits")
+        out = str(p["output"])
+        if out == "spawn":
+            self.rec.spawn()
+        elif out == "web":
+            uri = self.rec.serve_grpc(grpc_port=int(p["grpc_port"]))
+            rr.serve_web_viewer(web_port=int(p["web_port"]), open_browser=False, connect_to=uri)
+            self.get_logger().info(f"web viewer on http://127.0.0.1:{p['web_port']}")
+        else:
+            from pathlib import Path
+
+            Path(out).parent.mkdir(parents=True, exist_ok=True)
+            self.rec.save(out)
+        self.buffer = OrbitBuffer(p["capacity"])
+        self._speeds: list[tuple[float, float]] = []
+        self._t_last = 0.0
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.create_subscription(JointState, "/amb/sensors", self._on_sample, qos)
+        self.create_subscription(Float64, "/amb/speed", self._on_speed, 10)
+        self.create_timer(1.0 / float(p["flush_rate"]), self.flush)
+
+    def _on_sample(self, msg: JointState) -> None:
+        st = msg.header.stamp
+        self._t_last = st.sec + st.nanosec * 1e-9
+        if self.buffer.add(self._t_last, msg.name, msg.position):
+            self.flush()
+
+    def _on_speed(self, msg: Float64) -> None:
+        self._speeds.append((self._t_last, msg.data * 30 / np.pi))
+
+    def flush(self) -> None:
+        if self.buffer.n:
+            t, v = self.buffer.take()
+            log_columns(self.rec, self.buffer.names, t, v)
+        if self._speeds:
+            s = np.array(self._speeds)
+            self._speeds.clear()
+            self.rec.send_columns("speed_rpm", indexes=[rr.TimeColumn("time", duration=s[:, 0])],
+                                  columns=rr.Scalars.columns(scalars=s[:, 1]))
+
+    def close(self) -> None:
+        self.flush()
+        self.rec.flush()
+        self.rec.disconnect()
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = OrbitViewer()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        if rclpy.ok():  # a callback caught mid-shutdown by SIGINT is not an error
+            raise
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,354 @@
+"""The twin as the model node steps it: sampled plant, input delay, actuator law, noise,
+run-up, initial offset and the clearance / touchdown watch. No ROS here.
+
+Signals at the edge are real arrays per axis in ``Machine.axis_names`` order
+(``A.x, A.y, B.x, ...``); inside, each bearing is one complex channel ``x + j y``.
+
+One sample (k -> k+1)::
+
+    y_k = C_v x_k / sensor_gain + noise_k              measure()  [m]
+    i_k = u_{k-d}                                      input delay d = input_delay_steps
+    x_{k+1} = Ad x_k + Bd (i_k + i_nl,k) + ...          step(u_k)  (SampledPlant, exact ZOH)
+
+``i_nl,k`` is the nonlinear actuator correction (``actuator_law="nonlinear"``): the
+difference between the force of eq. 6 and the linearised force ``-ki i + ks x`` (eq. 7)
+at sample k, held over the sample as a nodal force at the actuator node. A nodal force
+``F`` at the actuator acts exactly like the current ``-F/ki`` (the bearing's input
+column is ``-ki`` at that node), so it enters through the same exact ZOH input.
+In that law the amplifier limit ``max_current`` also clips the coil current.
+
+Touchdown: the auxiliary bearing of each magnetic bearing is taken at its actuator node
+with the radial ``clearance`` of the machine file. Beyond it a stiff spring-damper
+(``aux_stiffness``, default 20 ks; ``aux_damping``, default for a damping ratio of 0.3
+on the rotor mass per bearing; radial, no friction) pushes the rotor back, as a force held
+over the sample like the actuator correction. Inside the clearance the twin is exactly the
+linear sampled loop.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from .actuator import pair_force
+from .machine import Machine
+from .sampled import SampledPlant
+
+__all__ = [
+    "ZONE_LIMITS", "ACTUATOR_LAWS", "Twin", "BearingWatch", "clearance_zone", "rigid_offset_state",
+    "speed_profile", "controller_settings",
+]
+
+ACTUATOR_LAWS = ("linear", "nonlinear")
+
+# Zones of the rotor displacement at a bearing as a fraction of its auxiliary-bearing
+# clearance, in the style of ISO 14839-2 (which grades displacement against the minimum
+# clearance C_min): A < 0.3, B < 0.4, C < 0.5, D above; touchdown at 1.0.
+ZONE_LIMITS = (("A", 0.3), ("B", 0.4), ("C", 0.5))
+
+
+def clearance_zone(use: float) -> str:
+    """Zone letter for a clearance use ``|z| / clearance`` [-] (``ZONE_LIMITS``)."""
+    for letter, limit in ZONE_LIMITS:
+        if use < limit:
+            return letter
+    return "D"
+
+
+def speed_profile(speed: float, target: float, acceleration: float, dt: float) -> float:
+    """Run-up: move ``speed`` towards ``target`` [rad/s] at ``acceleration`` [rad/s^2]
+    over one sample ``dt`` [s]; ``acceleration <= 0`` jumps straight to the target."""
+    if acceleration <= 0 or abs(target - speed) <= acceleration * dt:
+        return float(target)
+    return float(speed + math.copysign(acceleration * dt, target - speed))
+
+
+def rigid_offset_state(plant: SampledPlant, offset: complex) -> np.ndarray:
+    """State of a rotor displaced rigidly by ``offset`` = x + j y [m] and at rest.
+
+    The rigid translation ``q`` (every rotor translation DOF = offset) is projected on the
+    mass-normalised modes: ``eta = Psi^T M q``; modal velocities are zero and the sensor
+    lags start settled on the displaced reading (no sensor transient).
+    """
+    sensed = plant.sensed
+    p = sensed.plant
+    model = p.model
+    q = np.zeros(model.n_dofs, dtype=complex)
+    q[model.translation_dofs] = offset
+    psi = p.reduction.Psi
+    eta = psi.T @ (model.M @ q)
+    x = np.zeros(sensed.n_states, dtype=complex)
+    n = p.n_modes
+    x[n:2 * n] = eta
+    n_p = sensed.n_plant
+    if sensed.n_states > n_p:  # sensor states at equilibrium: 0 = A_ss x_s + A_sp x_p
+        A = sensed.A0
+        x[n_p:] = np.linalg.solve(A[n_p:, n_p:], -A[n_p:, :n_p] @ x[:n_p])
+    return x
+
+
+@dataclass
+class BearingWatch:
+    """Clearance use and touchdown of each bearing since the last report; the number of
+    samples in contact is counted until reset."""
+
+    names: tuple[str, ...]
+    clearance: np.ndarray  # m, inf where the machine gives none
+    peak: np.ndarray  # max |z| / clearance since the last report
+    touchdown: np.ndarray  # bool, contact since the last report
+    touchdowns: np.ndarray  # int, number of samples in contact
+
+    @classmethod
+    def for_machine(cls, machine: Machine) -> BearingWatch:
+        nb = len(machine.magnetic_bearings)
+        c = np.array([b.clearance if b.clearance is not None else np.inf
+                      for b in machine.magnetic_bearings], dtype=float)
+        return cls(tuple(b.name for b in machine.magnetic_bearings), c, np.zeros(nb),
+                   np.zeros(nb, dtype=bool), np.zeros(nb, dtype=int))
+
+    def update(self, z: np.ndarray) -> None:
+        """``z`` complex rotor displacement at each bearing's actuator node [m]."""
+        use = np.abs(z) / self.clearance
+        np.maximum(self.peak, use, out=self.peak)
+        contact = use >= 1.0
+        if contact.any():
+            self.touchdown |= contact
+            self.touchdowns += contact
+
+    def report(self) -> list[dict]:
+        """One entry per bearing (clearance use, zone, touchdown); restarts the peak."""
+        out = [{"bearing": n, "clearance_use": float(u), "zone": clearance_zone(u),
+                "touchdown": bool(t), "touchdown_samples": int(c), "clearance_m": float(cl)}
+               for n, u, t, c, cl in zip(self.names, self.peak, self.touchdown,
+                                         self.touchdowns, self.clearance, strict=True)]
+        self.peak[:] = 0.0
+        self.touchdown[:] = False
+        return out
+
+    def reset(self) -> None:
+        self.peak[:] = 0.0
+        self.touchdown[:] = False
+        self.touchdowns[:] = 0
+
+
+class Twin:
+    """What the model node steps. Arrays per axis in, arrays per axis out.
+
+    ``dt`` [s]; ``speed`` initial spin speed and ``target_speed`` run-up target [rad/s];
+    ``acceleration`` [rad/s^2] (0 = jump); the exact step is rebuilt whenever the spin
+    speed has moved by ``speed_resolution`` [rad/s] or reached its target.
+    ``initial_offset`` x + j y [m] rigid start; ``sensor_noise`` [m rms] per axis from a
+    generator seeded with ``seed``.
+    """
+
+    def __init__(self, machine: Machine, dt: float, *, speed: float = 0.0,
+                 target_speed: float | None = None, acceleration: float = 0.0,
+                 actuator_law: str = "linear", input_delay_steps: int = 0,
+                 sensor_noise: float = 0.0, seed: int = 0, initial_offset: complex = 0j,
+                 speed_resolution: float = 1.0, aux_stiffness: float | None = None,
+                 aux_damping: float | None = None) -> None:
+        if actuator_law not in ACTUATOR_LAWS:
+            raise ValueError(f"actuator_law: expected one of {ACTUATOR_LAWS}, got {actuator_law!r}")
+        if isinstance(input_delay_steps, bool) or int(input_delay_steps) != input_delay_steps \
+                or input_delay_steps < 0:
+            raise ValueError(
+                f"input_delay_steps: must be an integer >= 0, got {input_delay_steps!r}")
+        if not (math.isfinite(sensor_noise) and sensor_noise >= 0):
+            raise ValueError(f"sensor_noise: must be finite and >= 0 [m rms], got {sensor_noise!r}")
+        if not (math.isfinite(acceleration) and acceleration >= 0):
+            raise ValueError(
+                f"acceleration: must be finite and >= 0 [rad/s^2], got {acceleration!r}")
+        for name, value in (("speed", speed), ("speed_resolution", speed_resolution)):
+            if not math.isfinite(value):
+                raise ValueError(f"{name}: must be finite [rad/s], got {value!r}")
+        if not speed_resolution > 0:
+            raise ValueError(f"speed_resolution: must be > 0 [rad/s], got {speed_resolution!r}")
+        if not machine.magnetic_bearings:
+            raise ValueError("magnetic_bearings: the twin needs at least one magnetic bearing")
+        bearings = machine.magnetic_bearings
+        if actuator_law == "nonlinear":
+            plain = [b.name for b in bearings if b.actuator.K is None]
+            if plain:
+                raise ValueError(
+                    f"actuator_law: nonlinear needs the actuator as {{K, i0, c}} (eq. 6); "
+                    f"bearing(s) {plain} give only {{ki, ks}}")
+        self.machine = machine
+        self.dt = float(dt)
+        self.plant = SampledPlant(machine, self.dt, speed)  # validates dt
+        self.actuator_law = actuator_law
+        self.delay = int(input_delay_steps)
+        self.sensor_noise = float(sensor_noise)
+        self.seed = int(seed)
+        self.initial_offset = complex(initial_offset)
+        self.acceleration = float(acceleration)
+        self.speed_resolution = float(speed_resolution)
+        self._initial_speed = float(speed)
+        self._initial_target = float(speed if target_speed is None else target_speed)
+        if not math.isfinite(self._initial_target):
+            raise ValueError(f"target_speed: must be finite [rad/s], got {target_speed!r}")
+        self.names = list(machine.axis_names)
+        self.n_bearings = len(bearings)
+        self._gain = np.array([b.sensor.gain for b in bearings], dtype=float)
+        ki_ks = np.array([b.actuator.coefficients for b in bearings], dtype=float)
+        self._ki, self._ks = ki_ks[:, 0], ki_ks[:, 1]
+        if actuator_law == "nonlinear":
+            self._K = np.array([b.actuator.K for b in bearings])
+            self._i0 = np.array([b.actuator.i0 for b in bearings])
+            self._c = np.array([b.actuator.c for b in bearings])
+            self._imax = np.array([b.actuator.max_current or np.inf for b in bearings])
+        # Rotor displacement at the actuators: the air gap of eq. 6 and the watch.
+        p = self.plant.sensed.plant
+        psi = p.reduction.Psi
+        rows = []
+        for e in p.bearings:
+            r = psi[e.k].astype(complex)
+            if e.l is not None:
+                r = r - psi[e.l]
+            rows.append(r)
+        n = p.n_modes
+        C_gap = np.zeros((self.n_bearings, self.plant.sensed.n_states), dtype=complex)
+        C_gap[:, n:2 * n] = np.array(rows)
+        self._C_gap = C_gap
+        C_vel = np.zeros_like(C_gap)
+        C_vel[:, :n] = np.array(rows)
+        self._C_vel = C_vel
+        mass = float(np.real(np.sum(p.model.M.diagonal()[p.model.translation_dofs])))
+        k_aux = 20 * self._ks if aux_stiffness is None else np.full(self.n_bearings,
+                                                                    float(aux_stiffness))
+        m_b = mass / self.n_bearings
+        c_aux = (2 * 0.3 * np.sqrt(k_aux * m_b) if aux_damping is None
+                 else np.full(self.n_bearings, float(aux_damping)))
+        if not (np.all(np.isfinite(k_aux)) and np.all(k_aux >= 0) and np.all(np.isfinite(c_aux))
+                and np.all(c_aux >= 0)):
+            raise ValueError("aux_stiffness, aux_damping: must be finite and >= 0")
+        self._k_aux, self._c_aux = k_aux, c_aux
+        self._C_meas = self.plant.sensed.C_voltage / self._gain[:, None]
+        self._y = np.empty(2 * self.n_bearings)
+        self._i = np.empty(self.n_bearings, dtype=complex)
+        self.watch = BearingWatch.for_machine(machine)
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+
+    def reset(self) -> None:
+        """Back to the initial conditions: offset rotor at rest, empty delay line, speed and
+        noise generator as at construction."""
+        self.k = 0
+        self.plant.set_speed(self._initial_speed)
+        self.plant.x = rigid_offset_state(self.plant, self.initial_offset)
+        self.plant.phasor = 1.0 + 0j
+        self.plant.t = 0.0
+        self.speed = self._initial_speed
+        self.target_speed = self._initial_target
+        self.rng = np.random.default_rng(self.seed)
+        self._queue = deque(np.zeros(self.n_bearings, dtype=complex) for _ in range(self.delay))
+        self.watch.reset()
+        self.watch.update(self._C_gap @ self.plant.x)
+
+    @property
+    def t(self) -> float:
+        """Time of the current sample k [s]."""
+        return self.k * self.dt
+
+    def set_target_speed(self, target: float) -> None:
+        """New run-up target [rad/s] (reached at ``acceleration``)."""
+        target = float(target)
+        if not math.isfinite(target):
+            raise ValueError(f"speed: must be finite [rad/s], got {target!r}")
+        self.target_speed = target
+
+    # ------------------------------------------------------------------ the sample
+
+    def measure(self) -> np.ndarray:
+        """Measured displacement of sample k per axis [m] (sensor voltage / gain + noise).
+        The returned array is reused by the next call."""
+        z = self._C_meas @ self.plant.x
+        y = self._y
+        y[0::2] = z.real
+        y[1::2] = z.imag
+        if self.sensor_noise > 0:
+            y += self.rng.normal(0.0, self.sensor_noise, y.shape)
+        return y
+
+    def gap_displacements(self) -> np.ndarray:
+        """Complex rotor displacement at each actuator (relative to its stator node) [m]."""
+        return self._C_gap @ self.plant.x
+
+    def step(self, currents: np.ndarray) -> None:
+        """Hold the control currents ``currents`` [A] per axis, computed from sample k, and
+        advance to sample k+1 (through the input delay line and the actuator law)."""
+        u = np.asarray(currents, dtype=float)
+        i = self._i
+        i.real = u[0::2]
+        i.imag = u[1::2]
+        if self.delay:
+            self._queue.append(i.copy())
+            i = self._queue.popleft()
+        if self.actuator_law == "nonlinear":
+            i = i + self._nonlinear_correction(i)
+        z = self._C_gap @ self.plant.x
+        r = np.abs(z)
+        contact = r > self.watch.clearance
+        if contact.any():  # auxiliary bearing force, as the current that gives it
+            i = i + np.where(contact, -self._contact_force(z, r) / self._ki, 0.0)
+        self.plant.step(i)
+        self.k += 1
+        if self.acceleration > 0 and self.speed != self.target_speed:
+            self.speed = speed_profile(self.speed, self.target_speed, self.acceleration, self.dt)
+        elif self.speed != self.target_speed:
+            self.speed = self.target_speed
+        if (abs(self.speed - self.plant.speed) >= self.speed_resolution
+                or (self.speed == self.target_speed and self.speed != self.plant.speed)):
+            self.plant.set_speed(self.speed)
+        self.watch.update(self._C_gap @ self.plant.x)
+
+    def _contact_force(self, z: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """Radial force of the auxiliary bearings on the rotor [N] (complex, per bearing)."""
+        c = self.watch.clearance
+        n = z / np.where(r > 0, r, 1.0)
+        v = self._C_vel @ self.plant.x
+        v_r = (np.conj(n) * v).real
+        f = self._k_aux * np.maximum(r - c, 0.0) + self._c_aux * v_r
+        return -np.maximum(f, 0.0) * n  # the aux bearing can push, not pull
+
+    def _nonlinear_correction(self, i: np.ndarray) -> np.ndarray:
+        """Current equivalent of eq. 6 minus eq. 7 at sample k, amplifier limit applied:
+        returns ``i_eff - i`` so that the held input is ``i_eff``."""
+        lim = self._imax
+        ix = np.clip(i.real, -lim, lim)
+        iy = np.clip(i.imag, -lim, lim)
+        z = self._C_gap @ self.plant.x
+        K, i0, c, ki, ks = self._K, self._i0, self._c, self._ki, self._ks
+        g = 0.95 * c  # the linear plant may cross the air gap; keep eq. 6 finite
+        z = np.clip(z.real, -g, g) + 1j * np.clip(z.imag, -g, g)
+        K, i0, c, ki, ks = self._K, self._i0, self._c, self._ki, self._ks
+        fx = pair_force(K, i0, c, ix, z.real)
+        fy = pair_force(K, i0, c, iy, z.imag)
+        # the held input: -ki i_eff + ks z = F_nl  ->  i_eff = (ks z - F_nl) / ki
+        i_eff = ((ks * z.real - fx) + 1j * (ks * z.imag - fy)) / ki
+        return i_eff - i
+
+    def report(self) -> dict:
+        """Plain summary for diagnostics: sample, time, speed, per-bearing clearance watch."""
+        return {"k": self.k, "t": self.t, "speed": self.plant.speed,
+                "bearings": self.watch.report()}
+
+
+def controller_settings(machine: Machine) -> list[dict]:
+    """Each bearing's controller, amplifier, sensor gain and current limit as plain dicts,
+    the shape :class:`amb_controller.channel.ControllerBank` takes (the controller core
+    never reads the machine file itself)."""
+    out = []
+    for b in machine.magnetic_bearings:
+        c = b.controller
+        out.append({
+            "name": b.name,
+            "pid": c.pid.model_dump() if c.pid else None,
+            "tf": c.tf.model_dump() if c.tf else None,
+            "amp_gain": b.amplifier.gain, "amp_tau": b.amplifier.tau,
+            "sensor_gain": b.sensor.gain, "max_current": b.actuator.max_current,
+        })
+    return out

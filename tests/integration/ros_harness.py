@@ -1,0 +1,179 @@
+"""Start the twin's node processes and talk to them from a test, on loopback only.
+
+Every run gets its own ``ROS_DOMAIN_ID`` (from the test process id and a counter, in
+1..101), ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a temporary ``HOME``. Nodes run
+as ``python -m pkg.module --ros-args --params-file ...``; their output is captured to a
+file for the failure message; they are stopped with SIGINT, then SIGKILL after a timeout.
+Waiting is on discovery and on data, never on fixed sleeps.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+REPO = Path(__file__).resolve().parents[2]
+PKG_DIRS = [str(REPO / "ros2_ws" / "src" / p) for p in ("amb_model", "amb_controller",
+                                                        "amb_analysis")]
+MACHINE = Path(__file__).with_name("twin_machine.yaml")
+
+_counter = itertools.count()
+
+
+def new_domain_id() -> int:
+    """A ROS_DOMAIN_ID in 1..101 unlikely to be shared with a parallel test run."""
+    return 1 + (os.getpid() * 7 + next(_counter)) % 101
+
+
+# Fast DDS's shared-memory transport leaves segments in /dev/shm when a participant is
+# killed (the crash test does that on purpose), and a later participant can then lose
+# data silently. The tests talk over UDP on loopback only, the pytest process included.
+TRANSPORT = {"FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
+os.environ.update(TRANSPORT)
+
+
+def ros_env(home: Path, domain_id: int) -> dict[str, str]:
+    env = dict(os.environ) | TRANSPORT
+    inherited = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
+    env["PYTHONPATH"] = os.pathsep.join(PKG_DIRS + inherited)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["HOME"] = str(home)
+    env["RERUN_ANALYTICS"] = "0"
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+class NodeProcess:
+    """One node in its own process, parameters from a generated params file."""
+
+    def __init__(self, module: str, params: dict, workdir: Path, env: dict[str, str],
+                 name: str | None = None) -> None:
+        self.module = module
+        self.name = name or module.rsplit(".", 1)[-1]
+        workdir.mkdir(parents=True, exist_ok=True)
+        self.params_file = workdir / f"{self.name}.params.yaml"
+        self.params_file.write_text(yaml.safe_dump({"/**": {"ros__parameters": params}}))
+        self.log_path = workdir / f"{self.name}.log"
+        self._log = self.log_path.open("wb")
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", module, "--ros-args", "--params-file", str(self.params_file)],
+            stdout=self._log, stderr=subprocess.STDOUT, env=env, cwd=str(workdir))
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def output(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+    def kill(self) -> None:
+        """Crash it: SIGKILL, no goodbye to the other participants."""
+        if self.alive():
+            self.proc.send_signal(signal.SIGKILL)
+            self.proc.wait(timeout=10)
+
+    def stop(self, timeout: float = 10.0) -> int | None:
+        """SIGINT, wait, then SIGKILL; returns the exit code."""
+        if self.alive():
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=10)
+        self._log.close()
+        return self.proc.returncode
+
+
+class Probe:
+    """The test's own ROS node (own context, same domain): record topics, call services."""
+
+    def __init__(self, domain_id: int, name: str = "probe") -> None:
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.messages: dict[str, list] = {}
+
+    def record(self, msg_type, topic: str, depth: int = 100000, keep=None):
+        """Keep every message of ``topic`` (``keep(msg)`` to transform it) in a list."""
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        box = self.messages.setdefault(topic, [])
+        qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(msg_type, topic,
+                                      (lambda m: box.append(keep(m))) if keep else box.append, qos)
+        return box
+
+    def spin_until(self, predicate, timeout: float, what: str = "condition",
+                   watch: tuple[NodeProcess, ...] = ()) -> None:
+        """Spin until ``predicate()``; fails early if a watched process has exited."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            for proc in watch:
+                if not proc.alive():
+                    raise RuntimeError(f"{proc.name} exited with {proc.proc.returncode} while "
+                                       f"waiting for {what}")
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"timed out after {timeout} s waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def call(self, srv_type, name: str, request, timeout: float = 20.0):
+        client = self.node.create_client(srv_type, name)
+        deadline = time.monotonic() + timeout
+        while not client.wait_for_service(timeout_sec=0.1):
+            self.executor.spin_once(timeout_sec=0.0)
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"service {name} not available after {timeout} s")
+        future = client.call_async(request)
+        self.spin_until(future.done, max(deadline - time.monotonic(), 1.0), f"reply of {name}")
+        self.node.destroy_client(client)
+        return future.result()
+
+    def set_parameters(self, node_name: str, **values):
+        """SetParameters on a remote node; returns the list of SetParametersResult."""
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        req = SetParameters.Request(parameters=[Parameter(k, value=v).to_parameter_msg()
+                                                for k, v in values.items()])
+        return self.call(SetParameters, f"/{node_name}/set_parameters", req).results
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+def diagnostic_values(arr) -> dict[str, dict]:
+    """DiagnosticArray -> {status name: {"level", "message", key: value, ...}}."""
+    out = {}
+    for st in arr.status:
+        d = {"level": int.from_bytes(st.level, "little") if isinstance(st.level, bytes)
+             else int(st.level), "message": st.message}
+        d.update({kv.key: kv.value for kv in st.values})
+        out[st.name] = d
+    return out
+
+
+def stamp_index(stamp, dt: float) -> int:
+    return round((stamp.sec + stamp.nanosec * 1e-9) / dt)

@@ -1,0 +1,137 @@
+"""Lockstep runs of the model and controller nodes (real processes, loopback, own domain)
+against the offline simulation and the analysis of the same sampled loop."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+
+import ros_harness as rh  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+import amb_analysis as aa  # noqa: E402
+from amb_analysis.simulate import simulate  # noqa: E402
+from amb_model.machine import Machine  # noqa: E402
+
+DT = 1e-4
+
+
+def _first_of_each(records: list) -> list:
+    """Drop the start-up handshake's repeats: only sample 0 may repeat, identically."""
+    out, seen = [], {}
+    for k, value in records:
+        if k in seen:
+            assert k == 0 and value == seen[k], f"sample {k} repeated with other data"
+            continue
+        seen[k] = value
+        out.append((k, value))
+    return out
+
+
+def lockstep_run(tmp_path, n_steps: int, model_params: dict, dt: float = DT):
+    """Model + controller in lockstep for ``n_steps`` samples; returns the recorded
+    (k, positions) and (k, currents), sample-ordered."""
+    dom = rh.new_domain_id()
+    env = rh.ros_env(tmp_path, dom)
+    probe = rh.Probe(dom)
+    sensors = probe.record(JointState, "/amb/sensors",
+                           keep=lambda m: (rh.stamp_index(m.header.stamp, dt), list(m.position)))
+    currents = probe.record(JointState, "/amb/currents",
+                            keep=lambda m: (rh.stamp_index(m.header.stamp, dt), list(m.effort)))
+    params = {"machine": str(rh.MACHINE), "mode": "lockstep", "dt": dt, "max_steps": n_steps,
+              "min_subscribers": 2, **model_params}
+    ctrl = rh.NodeProcess("amb_controller.controller_node",
+                          {"machine": str(rh.MACHINE), "dt": dt}, tmp_path, env)
+    model = rh.NodeProcess("amb_model.model_node", params, tmp_path, env)
+    try:
+        probe.spin_until(lambda: (len({k for k, _ in sensors}) >= n_steps
+                                  and len({k for k, _ in currents}) >= n_steps),
+                         timeout=60, what=f"{n_steps} lockstep samples", watch=(model, ctrl))
+    except (TimeoutError, RuntimeError) as exc:
+        raise AssertionError(f"{exc}\n--- model\n{model.output()}\n--- controller\n"
+                             f"{ctrl.output()}") from None
+    finally:
+        codes = model.stop(), ctrl.stop()
+        probe.close()
+    assert codes == (0, 0), (model.output(), ctrl.output())
+    sensors, currents = _first_of_each(sensors), _first_of_each(currents)
+    ks = [k for k, _ in sensors]
+    assert ks == list(range(n_steps)), "every sample once, in order"
+    assert [k for k, _ in currents] == ks, "every sample answered once, with its stamp"
+    return np.array([p for _, p in sensors]), np.array([u for _, u in currents])
+
+
+def test_lockstep_run_equals_offline_simulation_sample_by_sample(tmp_path):
+    """Nonlinear actuator, one sample of input delay, run-up, seeded noise, off-centre
+    start: the distributed loop is the offline loop of the same cores to round-off."""
+    n = 1000
+    opts = dict(initial_offset=[1.0e-4, -0.5e-4], initial_speed=0.0, speed=800.0,
+                acceleration=4000.0, actuator_law="nonlinear", input_delay_steps=1,
+                sensor_noise=2e-7, noise_seed=7)
+    y, u = lockstep_run(tmp_path, n, opts)
+    m = Machine.from_yaml(rh.MACHINE)
+    sim = simulate(m, DT, n, initial_offset=complex(*opts["initial_offset"]), speed=0.0,
+                   target_speed=800.0, acceleration=4000.0, actuator_law="nonlinear",
+                   input_delay_steps=1, sensor_noise=2e-7, seed=7)
+    dy = np.abs(y - sim.positions[:n]).max()
+    du = np.abs(u - sim.currents[:n]).max()
+    print(f"lockstep vs offline over {n} samples: max |dy| = {dy:.3e} m "
+          f"(signal {np.abs(y).max():.2e} m), max |du| = {du:.3e} A")
+    assert dy <= 1e-12 * np.abs(y).max()
+    assert du <= 1e-12 * np.abs(u).max()
+
+
+def _matrix_pencil(signals: np.ndarray, order: int, L: int) -> np.ndarray:
+    """z-plane poles of a sum of ``order`` damped exponentials in each column of
+    ``signals`` (multi-channel matrix pencil, Hua & Sarkar)."""
+    blocks = [np.array([s[i:i + L + 1] for i in range(s.size - L)]) for s in signals.T]
+    Y = np.vstack(blocks)
+    U, sv, Vh = np.linalg.svd(Y, full_matrices=False)
+    V = Vh[:order].conj().T
+    V1, V2 = V[:-1], V[1:]
+    return np.linalg.eigvals(np.linalg.pinv(V1) @ V2)
+
+
+def test_free_decay_in_lockstep_has_the_discrete_eigenvalues_of_the_sampled_loop(tmp_path):
+    """From an off-centre start at standstill, the decay of the rigid-body modes (and the
+    slow integral modes) read off the run equals aa.discrete_eigenvalues(dt, delay)."""
+    n, delay, skip = 700, 1, 80
+    y, _ = lockstep_run(tmp_path, n, dict(initial_offset=[1.0e-4, 0.5e-4],
+                                         input_delay_steps=delay))
+    z = np.column_stack([y[skip:, 0] + 1j * y[skip:, 1], y[skip:, 2] + 1j * y[skip:, 3]])
+    s_run = np.log(_matrix_pencil(z, order=6, L=200)) / DT
+    m = Machine.from_yaml(rh.MACHINE)
+    s_ref = aa.discrete_eigenvalues(m, 0.0, DT, delay)
+    rigid = [s for s in s_run if abs(s.imag) > 100]
+    assert len(rigid) == 4, s_run  # cylindrical and conical, forward and backward
+    errs = []
+    for s in s_run:
+        ref = s_ref[np.argmin(np.abs(s_ref - s))]
+        errs.append(abs(s - ref) / abs(ref))
+    print("run modes [1/s]:", np.round(np.sort_complex(s_run), 4))
+    print(f"max relative distance to aa.discrete_eigenvalues: {max(errs):.2e}")
+    assert max(errs) < 1e-6
+
+
+def test_unbalance_orbit_at_constant_speed_matches_the_unbalance_response(tmp_path):
+    """After the transients (slowest mode -30.6 1/s: 0.35 s), the measured orbit at each
+    sensor is Z e^{j W t} of aa.unbalance_response through the sensor lag; the sampled loop
+    differs from the continuous one by O(W dt) (first order in dt, checked offline:
+    3.8 %, 1.9 %, 1.0 % of max |Z| at dt = 100, 50, 25 us)."""
+    dt, w = 1e-4, 1000.0
+    n = int(0.35 / dt)
+    y, _ = lockstep_run(tmp_path, n, dict(initial_speed=w, speed=w), dt=dt)
+    m = Machine.from_yaml(rh.MACHINE)
+    r = aa.unbalance_response(m, [w], nodes=[b.sensor_node for b in m.magnetic_bearings])
+    k = np.arange(n - int(2 * 2 * np.pi / w / dt), n)  # the last two revolutions
+    scale = np.abs(r.sensor_displacement[0]).max()
+    errs = []
+    for j, b in enumerate(m.magnetic_bearings):
+        pred = r.sensor_displacement[0, j] / (1 + 1j * w * b.sensor.tau) * np.exp(1j * w * k * dt)
+        meas = y[k, 2 * j] + 1j * y[k, 2 * j + 1]
+        errs.append(np.abs(meas - pred).max() / scale)
+        print(f"bearing {b.name}: |Z| = {abs(r.sensor_displacement[0, j]):.3e} m, "
+              f"max orbit error / max |Z| = {errs[-1]:.3%}")
+    assert max(errs) < 0.05  # W dt / 2

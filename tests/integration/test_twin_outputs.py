@@ -1,0 +1,77 @@
+"""The orbit viewer's rerun recording reads back with the logged orbits; the analysis node
+writes its results under output_dir and names them in a JSON summary."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+
+import ros_harness as rh  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+
+def test_orbit_recording_reads_back_with_every_sample_of_each_bearing(tmp_path):
+    rr_chunk = pytest.importorskip("rerun.chunk")
+    n = 600
+    dom = rh.new_domain_id()
+    env = rh.ros_env(tmp_path, dom)
+    probe = rh.Probe(dom)
+    sensors = probe.record(JointState, "/amb/sensors", keep=lambda m: list(m.position))
+    rrd = tmp_path / "out" / "orbits.rrd"
+    viewer = rh.NodeProcess("amb_analysis.orbit_viewer", {"output": str(rrd)}, tmp_path, env)
+    ctrl = rh.NodeProcess("amb_controller.controller_node", {"machine": str(rh.MACHINE)},
+                          tmp_path, env)
+    model = None
+    try:
+        probe.spin_until(lambda: probe.node.count_subscribers("/amb/sensors") >= 2, 30,
+                         "viewer and controller", watch=(viewer, ctrl))
+        model = rh.NodeProcess("amb_model.model_node",
+                               {"machine": str(rh.MACHINE), "max_steps": n, "min_subscribers": 3,
+                                "initial_offset": [1e-4, -1e-4]}, tmp_path, env)
+        probe.spin_until(lambda: len(sensors) >= n, 60, "samples", watch=(model, viewer))
+    finally:
+        codes = [p.stop() for p in (model, viewer, ctrl) if p]
+        probe.close()
+    assert codes[1] == 0, viewer.output()
+    y = np.array(sensors) * 1e6
+    chunks = list(rr_chunk.RrdReader(str(rrd)).stream().to_chunks())
+    found = {}
+    for c in chunks:
+        path = str(c.entity_path)
+        if path.startswith("/orbit/"):
+            tbl = c.to_record_batch().to_pydict()
+            col = next(k for k in tbl if "Points2D:positions" in k or k.endswith(":positions"))
+            found.setdefault(path, []).extend(p[0] for p in tbl[col])
+    assert set(found) == {"/orbit/A", "/orbit/B"}, list(found)
+    a = np.array(found["/orbit/A"])
+    assert a.shape == (n, 2)
+    np.testing.assert_allclose(a, y[:, 0:2], rtol=1e-6, atol=1e-6)  # float32 in the file
+
+
+def test_analysis_services_write_under_output_dir_and_answer_a_json_summary(tmp_path):
+    dom = rh.new_domain_id()
+    env = rh.ros_env(tmp_path, dom)
+    out = tmp_path / "results"
+    node = rh.NodeProcess("amb_analysis.analysis_node",
+                          {"machine": str(rh.MACHINE), "output_dir": str(out), "n_speeds": 5,
+                           "speed_max_rpm": 10000.0, "n_gains": 5, "n_frequencies": 50},
+                          tmp_path, env)
+    probe = rh.Probe(dom)
+    try:
+        for name in ("campbell", "unbalance_response", "static_response", "root_locus",
+                     "eigen_loci", "sensitivity"):
+            r = probe.call(Trigger, f"/amb_analysis/compute_{name}", Trigger.Request(), 120)
+            assert r.success, r.message
+            doc = json.loads(r.message)
+            assert doc["files"] and all(str(out) in f for f in doc["files"])
+            assert all((out / f.split("/")[-1]).exists() for f in doc["files"])
+        assert node.alive()
+    finally:
+        code = node.stop()
+        probe.close()
+    assert code == 0, node.output()
