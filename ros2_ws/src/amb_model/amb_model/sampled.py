@@ -130,7 +130,11 @@ def sample(sensed: SensedPlant, speed: float, dt: float, f_static: np.ndarray,
 
 class SampledPlant:
     """The plant the model node steps: held currents in, sensor voltages and node
-    displacements out. Recomputes the exact step when the speed changes."""
+    displacements out. Recomputes the exact step when the speed changes.
+
+    One sample is one matrix-vector product: ``[x; p]_{k+1} = F [x; i; p; 1]_k`` with
+    ``F = [[Ad, Bd, b_unbalance, b_static], [0, 0, e^{j Omega dt}, 0]]``.
+    """
 
     def __init__(self, machine: Machine, dt: float, speed: float = 0.0) -> None:
         if not dt > 0:
@@ -141,10 +145,44 @@ class SampledPlant:
         model = self.sensed.plant.model
         self.f_static = static_force(machine, model)
         self.f_unbalance = unbalance_force(machine, model)
-        self.x = np.zeros(self.sensed.n_states, dtype=complex)
-        self.phasor = 1.0 + 0j
+        n, nb = self.sensed.n_states, self.sensed.B_current.shape[1]
+        self._n, self._nb = n, nb
+        # stacked vector [x; i; p; 1] and the product's target [x; p]
+        self._v = np.zeros(n + nb + 2, dtype=complex)
+        self._v[n + nb] = 1.0
+        self._v[-1] = 1.0
+        self._next = np.empty(n + 1, dtype=complex)
         self.t = 0.0
-        self._step = sample(self.sensed, speed, self.dt, self.f_static, self.f_unbalance)
+        self._build(speed)
+
+    def _build(self, speed: float) -> None:
+        s = sample(self.sensed, speed, self.dt, self.f_static, self.f_unbalance)
+        n, nb = self._n, self._nb
+        F = np.zeros((n + 1, n + nb + 2), dtype=complex)
+        F[:n, :n] = s.Ad
+        F[:n, n:n + nb] = s.Bd
+        F[:n, n + nb] = s.b_unbalance
+        F[:n, n + nb + 1] = s.b_static
+        F[n, n + nb] = s.rotation
+        self._step, self._F = s, F
+
+    @property
+    def x(self) -> np.ndarray:
+        """State at the current sample (a view: read it, or assign a whole new state)."""
+        return self._v[:self._n]
+
+    @x.setter
+    def x(self, value: np.ndarray) -> None:
+        self._v[:self._n] = value
+
+    @property
+    def phasor(self) -> complex:
+        """Unbalance phasor e^{j theta} of the current sample."""
+        return complex(self._v[self._n + self._nb])
+
+    @phasor.setter
+    def phasor(self, value: complex) -> None:
+        self._v[self._n + self._nb] = value
 
     @property
     def speed(self) -> float:
@@ -153,13 +191,15 @@ class SampledPlant:
     def set_speed(self, speed: float) -> None:
         """Change the spin speed [rad/s]; rebuilds the exact step if it differs."""
         if speed != self._step.speed:
-            self._step = sample(self.sensed, speed, self.dt, self.f_static, self.f_unbalance)
+            self._build(speed)
 
     def step(self, current: np.ndarray) -> None:
         """Advance one sample with the complex control currents ``current`` [A] held."""
-        s = self._step
-        self.x = s.Ad @ self.x + s.Bd @ current + s.b_static + s.b_unbalance * self.phasor
-        self.phasor *= s.rotation
+        n, v = self._n, self._v
+        v[n:n + self._nb] = current
+        np.dot(self._F, v, out=self._next)
+        v[:n] = self._next[:n]
+        v[n + self._nb] = self._next[n]
         self.t += self.dt
 
     def voltages(self) -> np.ndarray:

@@ -100,6 +100,7 @@ class BearingWatch:
     peak: np.ndarray  # max |z| / clearance since the last report
     touchdown: np.ndarray  # bool, contact since the last report
     touchdowns: np.ndarray  # int, number of samples in contact
+    in_contact: bool = False  # some bearing in contact at the last update
 
     @classmethod
     def for_machine(cls, machine: Machine) -> BearingWatch:
@@ -114,7 +115,8 @@ class BearingWatch:
         use = np.abs(z) / self.clearance
         np.maximum(self.peak, use, out=self.peak)
         contact = use >= 1.0
-        if contact.any():
+        self.in_contact = bool(contact.any())
+        if self.in_contact:
             self.touchdown |= contact
             self.touchdowns += contact
 
@@ -199,6 +201,8 @@ class Twin:
             self._i0 = np.array([b.actuator.i0 for b in bearings])
             self._c = np.array([b.actuator.c for b in bearings])
             self._imax = np.array([b.actuator.max_current or np.inf for b in bearings])
+            self._axis_coeffs = tuple(np.repeat(a, 2) for a in (
+                self._K, self._i0, self._c, self._ki, self._ks, self._imax))
         # Rotor displacement at the actuators: the air gap of eq. 6 and the watch.
         p = self.plant.sensed.plant
         psi = p.reduction.Psi
@@ -226,6 +230,10 @@ class Twin:
             raise ValueError("aux_stiffness, aux_damping: must be finite and >= 0")
         self._k_aux, self._c_aux = k_aux, c_aux
         self._C_meas = self.plant.sensed.C_voltage / self._gain[:, None]
+        # every output of a state in one product: measured displacement, then actuator gap
+        self._C_out = np.vstack([self._C_meas, C_gap])
+        self._out = np.empty(2 * self.n_bearings, dtype=complex)
+        self._meas, self._gap = self._out[:self.n_bearings], self._out[self.n_bearings:]
         self._y = np.empty(2 * self.n_bearings)
         self._i = np.empty(self.n_bearings, dtype=complex)
         self.watch = BearingWatch.for_machine(machine)
@@ -246,7 +254,12 @@ class Twin:
         self.rng = np.random.default_rng(self.seed)
         self._queue = deque(np.zeros(self.n_bearings, dtype=complex) for _ in range(self.delay))
         self.watch.reset()
-        self.watch.update(self._C_gap @ self.plant.x)
+        self._outputs()
+
+    def _outputs(self) -> None:
+        """Outputs of the current state (one product), and the clearance watch on them."""
+        np.dot(self._C_out, self.plant.x, out=self._out)
+        self.watch.update(self._gap)
 
     @property
     def t(self) -> float:
@@ -265,34 +278,30 @@ class Twin:
     def measure(self) -> np.ndarray:
         """Measured displacement of sample k per axis [m] (sensor voltage / gain + noise).
         The returned array is reused by the next call."""
-        z = self._C_meas @ self.plant.x
         y = self._y
-        y[0::2] = z.real
-        y[1::2] = z.imag
+        np.copyto(y, self._meas.view(np.float64))  # (x0, y0, x1, y1, ...): the axis order
         if self.sensor_noise > 0:
             y += self.rng.normal(0.0, self.sensor_noise, y.shape)
         return y
 
     def gap_displacements(self) -> np.ndarray:
         """Complex rotor displacement at each actuator (relative to its stator node) [m]."""
-        return self._C_gap @ self.plant.x
+        return self._gap.copy()
 
     def step(self, currents: np.ndarray) -> None:
         """Hold the control currents ``currents`` [A] per axis, computed from sample k, and
         advance to sample k+1 (through the input delay line and the actuator law)."""
-        u = np.asarray(currents, dtype=float)
         i = self._i
-        i.real = u[0::2]
-        i.imag = u[1::2]
+        np.copyto(i.view(np.float64), currents)  # axis pairs (x, y) -> x + j y per bearing
         if self.delay:
             self._queue.append(i.copy())
             i = self._queue.popleft()
         if self.actuator_law == "nonlinear":
             i = i + self._nonlinear_correction(i)
-        z = self._C_gap @ self.plant.x
-        r = np.abs(z)
-        contact = r > self.watch.clearance
-        if contact.any():  # auxiliary bearing force, as the current that gives it
+        if self.watch.in_contact:  # auxiliary bearing force, as the current that gives it
+            z = self._gap
+            r = np.abs(z)
+            contact = r >= self.watch.clearance
             i = i + np.where(contact, -self._contact_force(z, r) / self._ki, 0.0)
         self.plant.step(i)
         self.k += 1
@@ -303,7 +312,7 @@ class Twin:
         if (abs(self.speed - self.plant.speed) >= self.speed_resolution
                 or (self.speed == self.target_speed and self.speed != self.plant.speed)):
             self.plant.set_speed(self.speed)
-        self.watch.update(self._C_gap @ self.plant.x)
+        self._outputs()
 
     def _contact_force(self, z: np.ndarray, r: np.ndarray) -> np.ndarray:
         """Radial force of the auxiliary bearings on the rotor [N] (complex, per bearing)."""
@@ -316,20 +325,15 @@ class Twin:
 
     def _nonlinear_correction(self, i: np.ndarray) -> np.ndarray:
         """Current equivalent of eq. 6 minus eq. 7 at sample k, amplifier limit applied:
-        returns ``i_eff - i`` so that the held input is ``i_eff``."""
-        lim = self._imax
-        ix = np.clip(i.real, -lim, lim)
-        iy = np.clip(i.imag, -lim, lim)
-        z = self._C_gap @ self.plant.x
-        K, i0, c, ki, ks = self._K, self._i0, self._c, self._ki, self._ks
-        g = 0.95 * c  # the linear plant may cross the air gap; keep eq. 6 finite
-        z = np.clip(z.real, -g, g) + 1j * np.clip(z.imag, -g, g)
-        K, i0, c, ki, ks = self._K, self._i0, self._c, self._ki, self._ks
-        fx = pair_force(K, i0, c, ix, z.real)
-        fy = pair_force(K, i0, c, iy, z.imag)
-        # the held input: -ki i_eff + ks z = F_nl  ->  i_eff = (ks z - F_nl) / ki
-        i_eff = ((ks * z.real - fx) + 1j * (ks * z.imag - fy)) / ki
-        return i_eff - i
+        returns ``i_eff - i`` so that the held input is ``i_eff``. Works on the axes as
+        real pairs (x, y per bearing) through views of the complex channels."""
+        K, i0, c, ki, ks, lim = self._axis_coeffs
+        ix = np.clip(np.ascontiguousarray(i).view(np.float64), -lim, lim)
+        # the linear plant may cross the air gap; keep eq. 6 finite
+        x = np.clip(self._gap.view(np.float64), -0.95 * c, 0.95 * c)
+        # the held input: -ki i_eff + ks x = F_nl  ->  i_eff = (ks x - F_nl) / ki
+        i_eff = (ks * x - pair_force(K, i0, c, ix, x)) / ki
+        return i_eff.view(np.complex128) - i
 
     def report(self) -> dict:
         """Plain summary for diagnostics: sample, time, speed, per-bearing clearance watch."""
