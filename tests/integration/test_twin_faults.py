@@ -49,8 +49,9 @@ def test_controller_crash_leaves_the_model_running_reporting_stale_currents_and_
         def dropped():
             new = diags[n_before:]
             stale = any(d.get("amb_model: currents", {}).get("stale") == "True" for d in new)
-            down = any(d.get(f"amb_model: bearing {b}", {}).get("touchdown") == "True"
-                       for d in new for b in "AB")
+            # gravity drops the rotor onto both auxiliary bearings
+            down = all(any(d.get(f"amb_model: bearing {b}", {}).get("touchdown") == "True"
+                           for d in new) for b in "AB")
             return stale and down
 
         probe.spin_until(dropped, 30, "stale currents and touchdown", watch=(model,))

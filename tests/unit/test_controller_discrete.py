@@ -4,6 +4,7 @@ and anti-windup, checked against closed forms and scipy.signal references."""
 import numpy as np
 import pytest
 import scipy.signal
+
 from amb_controller import (
     DiscreteController,
     DiscreteStateSpace,

@@ -4,6 +4,7 @@ canonical realisation, checked against the paper's closed forms."""
 import numpy as np
 import pytest
 import scipy.signal
+
 from amb_controller import (
     StateSpace,
     TransferFunction,

@@ -29,7 +29,6 @@ import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -38,6 +37,7 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from .machine import Machine
+from .node_main import run_node
 from .twin import ACTUATOR_LAWS, Twin
 
 MODES = ("lockstep", "realtime")
@@ -395,22 +395,7 @@ class ModelNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ModelNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        node.run(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        if rclpy.ok():  # a callback caught mid-shutdown by SIGINT is not an error
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_node(ModelNode, args)
 
 
 if __name__ == "__main__":
