@@ -1,0 +1,458 @@
+"""Calibrate a reconstructed rotor to the numerical example of the paper (issue 5).
+
+The paper (shared/seed/amb_control_loop_paper.md, "NUMERICAL EXAMPLE") gives results
+but neither the geometry nor the controller gains of its electric motor on a five-axis
+magnetic suspension. This tool starts from a documented, physically plausible layout
+(INITIAL below), fits 13 parameters to the paper's 18 published numbers with
+``scipy.optimize.least_squares`` on log-parameters (relative residuals), writes
+``config/machines/five_axis_motor.yaml`` and ``docs/paper/calibration.md``.
+
+How the paper's numbers are read (see docs/paper/README.md):
+
+* Fig. 3b/3c list, per mode, the *critical speed*: the spin speed at which the
+  forward whirl frequency equals the spin speed (whirl = Omega), in rpm. The decay rate
+  given with each mode is the decay at that critical speed.
+* Fig. 3b is the open-loop (free-free, no bearings) rotor; Fig. 3c the closed loop.
+* The two "controller modes" (7290, 7350 rpm, decay ~20 930 1/s) are the two nearly
+  critically damped complex pairs, one per bearing, formed by the amplifier pole and
+  the derivative-filter pole of each loop (s ~ -20 930 +- 765 j 1/s).
+* Table I ("numerical") is the whirl frequency Im(s)/2pi of the closed loop at
+  standstill, in Hz. The step from 47.9/60.8/419/855 Hz at rest to 2990/3880/25860/54810
+  rpm (49.8/64.7/431/913.5 Hz) at the critical speeds is the gyroscopic stiffening of the
+  forward whirl.
+
+Deterministic: fixed initial point, fixed bounds, no random numbers.
+Run: ``PYTHONPATH=... .venv/bin/python tools/calibrate_paper.py`` (< 1 min).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg as la
+import yaml
+from scipy.optimize import least_squares
+
+ROOT = Path(__file__).resolve().parents[1]
+for _p in ("amb_model", "amb_controller", "amb_analysis"):
+    sys.path.insert(0, str(ROOT / "ros2_ws" / "src" / _p))
+
+from amb_analysis.closed_loop import closed_loop  # noqa: E402
+from amb_model.machine import Machine  # noqa: E402
+from amb_model.plant import modal_plant  # noqa: E402
+
+YAML_PATH = ROOT / "config" / "machines" / "five_axis_motor.yaml"
+MD_PATH = ROOT / "docs" / "paper" / "calibration.md"
+RPM = np.pi / 30.0
+HZ = 2 * np.pi
+
+# ---------------------------------------------------------------------------------------
+# Fixed data (not fitted): materials, AMB actuator, sensor, amplifier gain, integral time.
+STEEL = {"E": 2.11e11, "nu": 0.3, "rho": 7810.0}
+RHO_CORE = 7600.0          # laminated core + cage, kg/m^3 (mass only; no stiffness)
+ACTUATOR = {"K": 5.2e-6, "i0": 3.0, "c": 5.0e-4, "max_current": 6.0}  # ki 250 N/A, ks 1.5e6 N/m
+SENSOR_GAIN = 1.0e4                        # V/m: 10 V/mm inductive probe
+AMP_GAIN = 1.0                             # A/V transconductance amplifier
+TI = 0.1                                   # s, integral (reset) time of both PIDs
+CLEARANCE = 2.5e-4                         # m, auxiliary (touch-down) bearing clearance
+# Material (rotating, stiffness-proportional) damping C_r = beta K_shaft. The paper neglects
+# it; with beta = 0 the loop's phase lag leaves the 3rd and 4th bending modes (1.7, 2.2 kHz,
+# above the loop bandwidth) with negative decay and the ~20 Guyan modes above 4 kHz within
+# +-0.05 1/s of the axis. beta = 4e-7 s (loss factor 3e-3 at 1.7 kHz, 1e-3 at 420 Hz, the
+# order of a shrink-fitted laminated rotor) stabilises them. It does not change any fitted
+# quantity at a forward critical speed (there whirl = spin and internal damping does no
+# work), so the paper's "other critical speeds ... negative decay rates" stays true.
+ROTATING_DAMPING = 4.0e-7  # s
+E_UNBALANCE = 1.0e-6                       # m, eccentricity of the motor core (paper)
+
+# ---------------------------------------------------------------------------------------
+# Fitted parameters: name, initial value (the documented starting geometry), bounds, unit.
+PARAMS = [
+    # geometry
+    ("d_shaft", 0.046, (0.028, 0.080), "m", "shaft OD (plain shaft sections)"),
+    ("D_core", 0.100, (0.070, 0.180), "m", "motor core (rotor laminations) OD"),
+    ("L_core", 0.245, (0.080, 0.320), "m", "motor core length (4 shaft elements under it)"),
+    ("D_disk", 0.080, (0.070, 0.200), "m", "thrust disk OD (15 mm thick)"),
+    ("L_mid", 0.017, (0.015, 0.200), "m", "shaft between motor and bearing B (4 elements)"),
+    ("L_end", 0.115, (0.020, 0.160), "m", "thrust disk to non-drive shaft end (4 elements)"),
+    ("L_drive", 0.085, (0.015, 0.120), "m", "drive-end stub: hub (node 0) to sensor A (element 0)"),
+    ("m_hub", 1.20, (0.10, 5.00), "kg", "coupling hub at the drive end (node 0)"),
+    ("gap_A", 0.040, (0.008, 0.060), "m", "sensor A to lamination stack A (element 1)"),
+    ("gap_B", 0.045, (0.008, 0.060), "m", "lamination stack B to sensor B (element 14)"),
+    # control
+    ("kc_A", 1.3, (0.7, 3.0), "-", "PID gain, bearing A"),
+    ("kc_B", 1.3, (0.7, 3.0), "-", "PID gain, bearing B"),
+    ("td_A", 4.0e-4, (5e-5, 1.5e-3), "s", "derivative time, bearing A"),
+    ("td_B", 4.0e-4, (5e-5, 1.5e-3), "s", "derivative time, bearing B"),
+    ("lead_A", 3.0, (0.05, 12.0), "-", "lead ratio Td / tau_d, bearing A"),
+    ("lead_B", 3.0, (0.05, 12.0), "-", "lead ratio Td / tau_d, bearing B"),
+    ("tau", 4.78e-5, (2e-5, 1e-4), "s", "sensor = amplifier time constant (tied, both bearings)"),
+]
+NAMES = [p[0] for p in PARAMS]
+X0 = np.array([p[1] for p in PARAMS])
+LO = np.array([p[2][0] for p in PARAMS])
+HI = np.array([p[2][1] for p in PARAMS])
+
+# Targets: key, paper value, unit, tolerance (relative), description
+TARGETS = [
+    ("open_crit_f1", 25780.0, "rpm", 0.02, "free-free critical speed, 1st flexible (Fig. 3b)"),
+    ("open_crit_f2", 54890.0, "rpm", 0.02, "free-free critical speed, 2nd flexible (Fig. 3b)"),
+    ("crit_r1", 2990.0, "rpm", 0.05, "with PID: 1st rigid-body critical speed (Fig. 3c)"),
+    ("crit_r2", 3880.0, "rpm", 0.05, "with PID: 2nd rigid-body critical speed"),
+    ("decay_r1", 17.4, "1/s", 0.20, "decay rate of the 1st rigid-body mode at its critical speed"),
+    ("decay_r2", 28.9, "1/s", 0.20, "decay rate of the 2nd rigid-body mode at its critical speed"),
+    ("crit_c1", 7290.0, "rpm", 0.02, "1st controller mode (whirl = speed)"),
+    ("crit_c2", 7350.0, "rpm", 0.02, "2nd controller mode (whirl = speed)"),
+    ("decay_c1", 20930.0, "1/s", 0.20, "decay rate of the 1st controller mode"),
+    ("decay_c2", 20930.0, "1/s", 0.20, "decay rate of the 2nd controller mode"),
+    ("crit_f1", 25860.0, "rpm", 0.02, "with PID: 1st flexible critical speed"),
+    ("crit_f2", 54810.0, "rpm", 0.02, "with PID: 2nd flexible critical speed"),
+    ("decay_f1", 1.86, "1/s", 0.20, "decay rate of the 1st flexible mode at its critical speed"),
+    ("decay_f2", 1.34, "1/s", 0.20, "decay rate of the 2nd flexible mode at its critical speed"),
+    ("rest_r1", 47.9, "Hz", 0.02, "Table I: 1st frequency at standstill (numerical)"),
+    ("rest_r2", 60.8, "Hz", 0.02, "Table I: 2nd frequency at standstill"),
+    ("rest_f1", 419.0, "Hz", 0.02, "Table I: 3rd frequency at standstill"),
+    ("rest_f2", 855.0, "Hz", 0.02, "Table I: 4th frequency at standstill"),
+]
+TARGET_KEYS = [t[0] for t in TARGETS]
+# Stability over 0-40 000 rpm (all modes of the full model): a one-sided residual that is
+# zero once the smallest decay rate exceeds STABILITY_MARGIN.
+STABILITY_RPM = (0.0, 10_000.0, 20_000.0, 30_000.0, 40_000.0)
+STABILITY_MARGIN = 0.3  # 1/s
+STABILITY_HZ = np.inf  # modes below this whirl frequency enter the stability residual
+RESIDUAL_KEYS = [*TARGET_KEYS, "stability"]
+# Weights of the relative residuals in the fit: 1 / tolerance, so that every target
+# is measured in units of its own tolerance.
+WEIGHTS = np.array([1.0 / t[3] for t in TARGETS])
+
+# Layout (0-based nodes, 22 elements, 23 nodes):
+#  0 coupling hub | 1 sensor A | 3 actuator A (laminations 2-4) | 4-8 motor, centre 6 |
+#  8-12 shaft | 13 actuator B (laminations 12-14) | 15 sensor B | 18 thrust disk | 22 end
+NODE_MOTOR, NODE_SENSOR_B, NODE_DISK = 6, 15, 18
+
+
+def machine_dict(p: dict[str, float], n_modes: int | None = 5) -> dict:
+    """The machine description (API.md shape) for parameter values ``p``."""
+    d = p["d_shaft"]
+    d_lam = d + 0.015  # AMB rotor lamination sleeve: shaft + 7.5 mm radial (mass + stiffness)
+    d_core_shaft = d + 0.010  # shaft seat under the motor core
+
+    def el(length, od, n=1, idia=0.0):  # length: whole section, split in n
+        e = {"length": float(length), "od": float(od), "material": "steel"}
+        if idia:
+            e["id"] = float(idia)
+        if n > 1:
+            e["n"] = n
+        return e
+
+    elements = [
+        el(p["L_drive"], d - 0.010),     # 0-1  drive end (coupling seat) to sensor A
+        el(p["gap_A"], d),               # 1-2  sensor A -> lamination stack A
+        el(0.050, d_lam, 2),             # 2-4  AMB A laminations, actuator A at node 3
+        el(p["L_core"], d_core_shaft, 4),  # 4-8  motor core seat, centre node 6
+        el(p["L_mid"], d, 4),        # 8-12 shaft
+        el(0.050, d_lam, 2),             # 12-14 AMB B laminations, actuator B at node 13
+        el(p["gap_B"], d),               # 14-15 -> sensor B at node 15
+        el(0.060, d, 3),                 # 15-18 -> thrust disk at node 18
+        el(p["L_end"], d - 0.010, 4),    # 18-22 axial sensor target, shaft end
+    ]
+    # motor core: laminated annulus (no bending stiffness), OD D_core, ID the seat
+    Dc, di, Lc = p["D_core"], d_core_shaft, p["L_core"]
+    m_core = RHO_CORE * np.pi / 4 * (Dc**2 - di**2) * Lc
+    jp_core = m_core * (Dc**2 + di**2) / 8
+    jt_core = jp_core / 2 + m_core * Lc**2 / 12
+    # thrust disk: steel, 15 mm thick, bore d
+    Dd, t = p["D_disk"], 0.015
+    m_disk = STEEL["rho"] * np.pi / 4 * (Dd**2 - d**2) * t
+    jp_disk = m_disk * (Dd**2 + d**2) / 8
+    jt_disk = jp_disk / 2 + m_disk * t**2 / 12
+    masses = [
+        {"node": 0, "m": float(p["m_hub"]), "jp": float(p["m_hub"] * 0.035**2 / 2),
+         # coupling hub, OD 100 mm, 40 mm long
+         "jt": float(p["m_hub"] * (0.035**2 / 4 + 0.04**2 / 12))},
+        {"node": NODE_MOTOR, "m": float(m_core), "jp": float(jp_core), "jt": float(jt_core)},
+        {"node": NODE_DISK, "m": float(m_disk), "jp": float(jp_disk), "jt": float(jt_disk)},
+    ]
+
+    def bearing(name, act, sen, kc, td, tau_d):
+        return {
+            "name": name, "actuator_node": act, "sensor_node": sen,
+            "actuator": dict(ACTUATOR),
+            "sensor": {"gain": SENSOR_GAIN, "tau": float(p["tau"])},
+            "amplifier": {"gain": AMP_GAIN, "tau": float(p["tau"])},
+            "controller": {"pid": {"kc": float(kc), "ti": TI, "td": float(td),
+                                   "tau_d": float(tau_d), "form": "parallel"}},
+            "clearance": CLEARANCE,
+        }
+
+    return {
+        "name": "five_axis_motor",
+        "materials": {"steel": dict(STEEL)},
+        "rotor": {"beam_theory": "timoshenko", "rotating_damping": ROTATING_DAMPING,
+                  "elements": elements, "masses": masses},
+        "magnetic_bearings": [bearing("A", 3, 1, p["kc_A"], p["td_A"], p["td_A"] / p["lead_A"]),
+                              bearing("B", 13, NODE_SENSOR_B, p["kc_B"], p["td_B"],
+                                      p["td_B"] / p["lead_B"])],
+        "unbalance": [{"node": NODE_MOTOR, "me": float(m_core * E_UNBALANCE), "phase": 0.0}],
+        "gravity": False,
+        "model": {"guyan": True, "n_modes": n_modes},
+    }
+
+
+# ---------------------------------------------------------------------------------------
+# Metrics: what the model says for each target.
+
+def _crit(A, s0: complex, iters: int = 6) -> complex:
+    """Follow the eigenvalue that is s0 at rest to the speed where Im s = Omega.
+
+    f(Omega) = Im s(Omega) - Omega is smooth and nearly linear (small gyroscopic
+    effect): one fixed-point step, then secant steps, eigenvalue picked by proximity."""
+    def at(omega, guess):
+        ev = la.eigvals(A(omega), check_finite=False)
+        return ev[np.argmin(np.abs(ev - guess))]
+
+    w0 = max(s0.imag, 1.0)
+    s = at(w0, s0)
+    f0 = s.imag - w0
+    w1 = s.imag
+    for _ in range(iters):
+        s_new = at(w1, s)
+        f1 = s_new.imag - w1
+        s = s_new
+        if abs(f1) < 1e-7 * w1 or f1 == f0:
+            break
+        w0, w1, f0 = w1, w1 - f1 * (w1 - w0) / (f1 - f0), f1
+    return s
+
+
+def metrics(machine: Machine) -> dict[str, float]:
+    """Every target quantity of the model (rpm, Hz, 1/s as in TARGETS)."""
+    out: dict[str, float] = {}
+    # open loop (free-free, no bearings)
+    op = modal_plant(machine, bearings=False)
+    s = la.eigvals(op.A(0.0))
+    flex = np.sort(s[s.imag > 50 * HZ].imag)
+    for key, w in zip(("open_crit_f1", "open_crit_f2"), flex[:2], strict=True):
+        out[key] = _crit(op.A, 1j * w).imag / RPM
+    # closed loop
+    cl = closed_loop(machine)
+    s = la.eigvals(cl.A(0.0))
+    pos = s[s.imag > 1.0]
+    mech = pos[pos.real > -3000.0]
+    mech = mech[np.argsort(mech.imag)]
+    for key, sm in zip(("r1", "r2", "f1", "f2"), mech[:4], strict=False):
+        out[f"rest_{key}"] = sm.imag / HZ
+        sc = _crit(cl.A, sm)
+        out[f"crit_{key}"] = sc.imag / RPM
+        out[f"decay_{key}"] = -sc.real
+    # Controller modes: with tau_s = tau_a = tau each loop has (tau s + 1)^2 + L_hf = 0 near
+    # s = -1/tau, so s ~ (-1 +- j sqrt(L_hf)) / tau: a heavily damped complex pair whose
+    # whirl is set by the high-frequency loop gain, one per rigid-body shape (cylindrical,
+    # conical). The forward members (Im s > 0) nearest to -1/tau are taken; a missing
+    # pair (turned into two real poles) reads as whirl 0.
+    tau = machine.magnetic_bearings[0].sensor.tau
+    fast = s[(s.imag > 1.0) & (s.real < -0.3 / tau) & (s.real > -3.0 / tau)]
+    fast = fast[np.argsort(np.abs(fast.real + 1.0 / tau))][:2]
+    fast = fast[np.argsort(fast.imag)]
+    for key, z in zip(("c1", "c2"), fast, strict=False):
+        for _ in range(4):  # fixed point Omega = Im s(Omega); the whirl barely moves
+            ev = la.eigvals(cl.A(max(z.imag, 0.0)), check_finite=False)
+            z = ev[np.argmin(np.abs(ev - z))]
+        out[f"crit_{key}"] = z.imag / RPM
+        out[f"decay_{key}"] = -z.real
+    for key in ("c1", "c2"):
+        out.setdefault(f"crit_{key}", 0.0)
+        out.setdefault(f"decay_{key}", 1.0 / tau)
+    # Stability over the working range: smallest decay rate of every eigenvalue.
+    md = np.inf
+    for w in STABILITY_RPM:
+        ev = la.eigvals(cl.A(w * RPM), check_finite=False)
+        md = min(md, float(-ev[np.abs(ev.imag) < 2 * np.pi * STABILITY_HZ].real.max()))
+    out["min_decay"] = md
+    return out
+
+
+def residuals_of(values: dict[str, float]) -> np.ndarray:
+    """Relative error of each target in units of its tolerance, then the stability hinge."""
+    r = []
+    for key, target, *_ in TARGETS:
+        v = values.get(key, np.nan)
+        r.append(float(np.clip((v - target) / abs(target), -1.0, 1.0)) if np.isfinite(v)
+                 else 1.0)
+    md = values.get("min_decay", -1.0)
+    stab = max(0.0, STABILITY_MARGIN - md) / STABILITY_MARGIN if np.isfinite(md) else 10.0
+    return np.append(np.array(r) * WEIGHTS, stab)
+
+
+def params_from_log(x: np.ndarray) -> dict[str, float]:
+    return dict(zip(NAMES, np.exp(x), strict=True))
+
+
+def evaluate(p: dict[str, float]) -> dict[str, float]:
+    return metrics(Machine.from_dict(machine_dict(p, n_modes=None)))
+
+
+# The fit runs in stages (block coordinate descent), each on the parameters that mainly
+# drive its targets, then a joint polish of everything on every target. `--from-scratch`
+# runs all of it from the documented layout X0 (several minutes); the default starts from
+# X_START, the point that exploration reached (stored below), and runs only the polish.
+GEOMETRY = ["d_shaft", "D_core", "L_core", "D_disk", "L_mid", "L_end", "m_hub"]
+LOOP = ["kc_A", "kc_B", "td_A", "td_B", "lead_A", "lead_B", "tau", "L_drive", "gap_A", "gap_B"]
+STAGES_SCRATCH = [
+    ("geometry -> flexible modes", GEOMETRY,
+     ["open_crit_f1", "open_crit_f2", "rest_f1", "rest_f2", "crit_f1", "crit_f2"], 25),
+    ("loop, tau = tau_s = tau_a, sensor offsets -> rigid-body, controller modes, decays",
+     LOOP, ["crit_r1", "crit_r2", "decay_r1", "decay_r2", "rest_r1", "rest_r2", "crit_c1",
+            "crit_c2", "decay_c1", "decay_c2", "decay_f1", "decay_f2", "stability"], 25),
+] * 2 + [("joint polish", NAMES, RESIDUAL_KEYS, 30)]
+STAGES = [("joint polish from X_START", NAMES, RESIDUAL_KEYS, 60)]
+# Stored good initial point: result of STAGES_SCRATCH (two rounds of the two blocks, then a
+# joint polish) from the colleague's geometry-stage point with tau tied.
+X_START = {
+    "d_shaft": 0.0588809, "D_core": 0.121801, "L_core": 0.319995, "D_disk": 0.150289,
+    "L_mid": 0.0154461, "L_end": 0.0786304, "L_drive": 0.10419, "m_hub": 0.588731,
+    "gap_A": 0.06, "gap_B": 0.0477656, "kc_A": 1.1139, "kc_B": 1.31964, "td_A": 0.00073345,
+    "td_B": 7.26469e-05, "lead_A": 1.06458, "lead_B": 0.446646, "tau": 3.3801e-05,
+}
+
+
+def fit(x0: np.ndarray | None = None, stages=None, log=print) -> np.ndarray:
+    """Staged least squares on log-parameters; returns the fitted log-parameters."""
+    x = np.log(X0) if x0 is None else np.array(x0, dtype=float)
+    for title, pnames, tkeys, nfev in (STAGES if stages is None else stages):
+        pi = [NAMES.index(k) for k in pnames]
+        ti = [RESIDUAL_KEYS.index(k) for k in tkeys]
+
+        def fun(xs, pi=pi, ti=ti):
+            xx = x.copy()
+            xx[pi] = xs
+            try:
+                return residuals_of(evaluate(params_from_log(xx)))[ti]
+            except Exception:  # a degenerate trial point
+                return np.full(len(ti), 10.0)
+
+        t0 = time.time()
+        lo, hi = np.log(LO[pi]), np.log(HI[pi])
+        res = least_squares(fun, np.clip(x[pi], lo + 1e-9, hi - 1e-9), bounds=(lo, hi),
+                            diff_step=1e-3, max_nfev=nfev)
+        x[pi] = res.x
+        log(f"stage '{title}': {len(pi)} parameters, {len(ti)} residuals, "
+            f"{res.nfev} iterations, {time.time() - t0:.1f} s, "
+            f"rms residual {np.sqrt(np.mean(res.fun**2)):.3f} tolerances")
+    return x
+
+
+HEADER = """\
+# Five-active-axis electric motor of the paper's numerical example (issue 5), reconstructed.
+# GENERATED by tools/calibrate_paper.py (do not edit by hand; rerun the tool).
+# The paper publishes results, not geometry or gains: this geometry and these gains are a
+# plausible motor rotor fitted to the published numbers (docs/paper/calibration.md).
+#
+# Layout, 0-based nodes (22 Timoshenko elements, 23 nodes, 3 masses, 2 radial AMBs):
+#   0 coupling hub | 1 sensor A | 3 actuator A (lamination stack 2-4) |
+#   4-8 motor core seat, core lumped at node 6 (motor centre = paper node 7, 1-based) |
+#   8-12 shaft | 13 actuator B (lamination stack 12-14) | 15 sensor B (paper node 16) |
+#   18 thrust disk (axial AMB) | 22 non-drive end.  Sensors sit outboard: not collocated.
+# AMB: K = 5.2e-6 N m^2/A^2, i0 = 3 A, c = 0.5 mm -> ki = 250 N/A, ks = 1.5e6 N/m.
+# Unbalance: 1 um eccentricity of the motor core, me = m_core * 1e-6 kg m at node 6
+# (G 3.6 at 35 000 rpm would be e = 3.6e-3 / 3665 rad/s ~ 1 um).
+# model.n_modes = 5 as in the paper's Fig. 4 (see docs/paper/README.md: retained modes).
+"""
+
+
+def write_yaml(p: dict[str, float], path: Path = YAML_PATH) -> Path:
+    d = machine_dict(p, n_modes=5)
+
+    def rnd(o):
+        if isinstance(o, float):
+            return float(f"{o:.6g}")
+        if isinstance(o, dict):
+            return {k: rnd(v) for k, v in o.items()}
+        if isinstance(o, list):
+            return [rnd(v) for v in o]
+        return o
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(HEADER + yaml.safe_dump(rnd(d), sort_keys=False, default_flow_style=None,
+                                            width=100))
+    return path
+
+
+def residual_table(values: dict[str, float]) -> list[tuple]:
+    rows = []
+    for key, target, unit, tol, desc in TARGETS:
+        v = values.get(key, np.nan)
+        err = (v - target) / abs(target)
+        rows.append((key, desc, target, v, unit, 100 * err, 100 * tol, abs(err) <= tol))
+    return rows
+
+
+def write_md(p0, p, values, log_lines, path: Path = MD_PATH) -> Path:
+    lines = ["# Calibration of the reconstructed five-axis motor to the paper", "",
+             "Generated by `tools/calibrate_paper.py` (deterministic; rerun to reproduce "
+             "`config/machines/five_axis_motor.yaml`).", "",
+             "Method: `scipy.optimize.least_squares` (trust-region reflective, bounded) on the "
+             "logarithms of the parameters; residual of each target = relative error divided "
+             "by its tolerance (2 % frequencies, 5 % rigid-body critical speeds, 20 % decay "
+             "rates). Staged: each stage fits the parameters that mainly drive its targets, "
+             "then a joint polish of all parameters on all targets. Targets are evaluated on "
+             "the full model (Guyan-reduced, all 23 modes).", "",
+             "## Stages", ""] + [f"- {x}" for x in log_lines] + [
+             "", "## Fitted parameters", "",
+             "| parameter | meaning | initial | fitted | bounds | unit |",
+             "|---|---|---|---|---|---|"]
+    for name, x0, (lo, hi), unit, desc in PARAMS:
+        lines.append(f"| `{name}` | {desc} | {x0:.4g} | {p[name]:.4g} | {lo:.3g} - {hi:.3g} "
+                     f"| {unit} |")
+    lines += ["", "Fixed (not fitted): steel E 211 GPa, nu 0.3, rho 7810 kg/m^3; core "
+              f"density {RHO_CORE} kg/m^3 (mass only); actuator K {ACTUATOR['K']} N m^2/A^2, "
+              f"i0 {ACTUATOR['i0']} A, c {ACTUATOR['c']} m (ki 250 N/A, ks 1.5e6 N/m); sensor "
+              f"{SENSOR_GAIN:g} V/m; amplifier {AMP_GAIN} A/V; integral time {TI} s.", "",
+              "## Residuals", "",
+              "| target | paper | model | unit | error % | tolerance % | ok |",
+              "|---|---|---|---|---|---|---|"]
+    for key, desc, target, v, unit, err, tol, ok in residual_table(values):
+        lines.append(f"| {desc} (`{key}`) | {target:.5g} | {v:.5g} | {unit} | {err:+.2f} | "
+                     f"{tol:.0f} | {'yes' if ok else '**no**'} |")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def main() -> int:
+    t0 = time.time()
+    log_lines: list[str] = []
+
+    def log(msg):
+        print(msg, flush=True)
+        log_lines.append(msg)
+
+    if "--from-scratch" in sys.argv:
+        x = fit(None, STAGES_SCRATCH, log=log)
+    else:
+        x = fit(np.log([X_START[k] for k in NAMES]), STAGES, log=log)
+    p = params_from_log(x)
+    values = evaluate(p)
+    print(f"\n{'target':14s} {'paper':>10s} {'model':>10s} unit   error%  tol%")
+    for key, _desc, target, v, unit, err, tol, ok in residual_table(values):
+        print(f"{key:14s} {target:10.5g} {v:10.5g} {unit:5s} {err:+7.2f} {tol:4.0f} "
+              f"{'ok' if ok else 'MISS'}")
+    print("\nfitted parameters:")
+    for k in NAMES:
+        print(f"  {k:8s} {p[k]:.6g}")
+    write_yaml(p)
+    write_md(dict(zip(NAMES, X0, strict=True)), p, values, log_lines)
+    print(f"\nwrote {YAML_PATH.relative_to(ROOT)} and {MD_PATH.relative_to(ROOT)} "
+          f"in {time.time() - t0:.0f} s")
+    return 0
+
+
+if __name__ == "__main__" and "--initial" in sys.argv:
+    v = evaluate(dict(zip(NAMES, X0, strict=True)))
+    for key, target, unit, _tol, _desc in TARGETS:
+        print(f"{key:14s} {target:10.4g} {v.get(key, np.nan):10.4g} {unit}")
+elif __name__ == "__main__":
+    sys.exit(main())
