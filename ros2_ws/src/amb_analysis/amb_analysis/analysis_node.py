@@ -19,6 +19,7 @@ from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 import amb_analysis as aa
+from amb_analysis.rerun_views import recording_to_file
 from amb_model.machine import Machine
 from amb_model.node_main import run_node
 
@@ -82,23 +83,16 @@ class AnalysisNode(Node):
         return p
 
     def _write(self, result, out: Path, stem: str) -> list[str]:
-        """CSV, JSON, PNG and .rrd of a result, as far as the result offers them."""
+        """CSV and JSON first (the numbers survive a failing figure), then PNG and .rrd."""
         out.mkdir(parents=True, exist_ok=True)
-        files = [str(result.to_csv(out / f"{stem}.csv")), str(result.to_json(out / f"{stem}.json"))]
+        files = [result.to_csv(out / f"{stem}.csv"), result.to_json(out / f"{stem}.json"),
+                 result.plot(out / f"{stem}.png")]
+        rec = recording_to_file(out / f"{stem}.rrd", application_id=f"amb_{stem}")
         try:
-            files.append(str(result.plot(out / f"{stem}.png")))
-        except (ImportError, AttributeError) as exc:
-            self.get_logger().warn(f"{stem}: no figure ({exc})")
-        try:
-            from .rerun_views import recording_to_file
-
-            rec = recording_to_file(out / f"{stem}.rrd", application_id=f"amb_{stem}")
             result.log_to(rec)
+        finally:
             rec.disconnect()
-            files.append(str(out / f"{stem}.rrd"))
-        except (ImportError, AttributeError) as exc:
-            self.get_logger().warn(f"{stem}: no rerun recording ({exc})")
-        return files
+        return [str(f) for f in files] + [str(out / f"{stem}.rrd")]
 
     def _campbell(self, p):
         r = aa.campbell(p["m"], p["speeds"])
