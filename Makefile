@@ -2,10 +2,11 @@
 # a new user needs; both set everything up first (venv + pinned wheels + colcon build).
 #
 #   make setup   .venv (Python 3.11) with requirements.txt, then colcon build of ros2_ws
-#   make demo    setup, then run the demo on config/machines
+#   make demo    setup, then a summary of config/machines and the twin demo (writes out/)
 #   make test    setup, then the whole pytest suite
 #   make lint    ruff check .
 #   make bench   setup, then every benchmarks/*.py
+#   make paper   setup, then the paper's numerical example report in docs/paper/
 #   make clean   remove build/ install/ log/ and caches (keeps .venv)
 #   make distclean  clean, and remove .venv too
 #
@@ -52,6 +53,7 @@ PKG_FILES := $(shell find $(SRC_DIR) -type f \( -name package.xml -o -name setup
   -not -path '*/__pycache__/*' -not -path '*.egg-info/*' 2>/dev/null)
 
 .PHONY: help setup venv build demo test lint bench clean distclean
+.PHONY: paper
 
 help:
 	@sed -n 's/^#   //p' $(firstword $(MAKEFILE_LIST))
@@ -90,6 +92,7 @@ install/.stamp: $(VENV)/.stamp $(PKG_FILES)
 
 demo: setup
 	$(PY) -m amb_analysis.demo config/machines
+	$(PY) -m amb_analysis.twin_demo config/machines/rig_two_bearing.yaml --out out
 
 test: setup
 	$(PY) -m pytest -q
@@ -101,6 +104,9 @@ bench: setup
 	@shopt -s nullglob; files=(benchmarks/*.py); \
 	if [ $${#files[@]} -eq 0 ]; then echo "no benchmarks in benchmarks/"; exit 0; fi; \
 	for f in "$${files[@]}"; do echo "== $$f"; $(PY) "$$f"; done
+
+paper: setup
+	$(PY) tools/paper_report.py
 
 clean:
 	rm -rf build install log out .pytest_cache .ruff_cache
