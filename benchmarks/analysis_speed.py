@@ -78,9 +78,11 @@ def measure(n_el: int, reduced: bool, n_campbell: int, n_unbalance: int) -> tupl
         t_bare_solve = best_of(
             lambda: [la.solve(1j * w * eye - loop.A(w), w**2 * b) for w in speeds_u], repeat)
     print(".", end="", flush=True)
+    # per speed: the sweep's own cost once the loop is built (the build is paid once)
+    camp, unb = (t_camp - t_build) / n_campbell, (t_unb - t_build) / n_unbalance
     return (n_el, "reduced" if reduced else "full", loop.n_states, t_build,
-            t_camp / n_campbell * 1e3, t_bare_eig / n_campbell * 1e3, t_camp / t_bare_eig,
-            t_unb / n_unbalance * 1e6, t_bare_solve / n_unbalance * 1e6, t_unb / t_bare_solve)
+            camp * 1e3, t_bare_eig / n_campbell * 1e3, camp * n_campbell / t_bare_eig,
+            unb * 1e6, t_bare_solve / n_unbalance * 1e6, unb * n_unbalance / t_bare_solve)
 
 
 def main() -> None:
@@ -91,6 +93,8 @@ def main() -> None:
     rows = [measure(n_el, reduced, n_campbell, n_unbalance)
             for n_el in (20, 200) for reduced in (True, False)]
     print()
+    print("per-speed costs exclude the one-off build (assembly, reduction, realisation),")
+    print("shown in its own column; ratios compare with bare scipy calls on the same A_CL.")
     head = ("elements", "model", "states", "build s", "campbell ms/speed", "eigvals ms",
             "ratio", "unbalance us/speed", "solve us", "ratio")
     print(" | ".join(f"{h:>10}" for h in head))

@@ -23,6 +23,7 @@ setup(
             "analysis_node = amb_analysis.analysis_node:main",
             "orbit_viewer = amb_analysis.orbit_viewer:main",
             "bringup = amb_analysis.bringup:main",
+            "twin_demo = amb_analysis.twin_demo:main",
         ],
     },
 )
