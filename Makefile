@@ -74,6 +74,10 @@ $(VENV)/.stamp: requirements.txt
 	@# The rerun viewer/CLI collects usage analytics unless told not to (written
 	@# once to the user's rerun config; the RERUN_ANALYTICS variable does not do it).
 	@if [ -x $(VENV)/bin/rerun ]; then $(VENV)/bin/rerun analytics disable >/dev/null 2>&1 || true; fi
+	@# The venv's Python sees the three packages from source, so `.venv/bin/python -m
+	@# amb_analysis ...` works outside make too (no PYTHONPATH, no sourcing needed).
+	@printf '%s\n' $(foreach p,$(PKGS),$(CURDIR)/$(SRC_DIR)/$(p)) \
+	  > "$$($(PY) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/amb_packages.pth"
 	@touch $@
 
 install/.stamp: $(VENV)/.stamp $(PKG_FILES)
