@@ -5,7 +5,7 @@
 #
 # Layout, 0-based nodes (22 Timoshenko elements, 23 nodes, 3 masses, 2 radial AMBs):
 #   0 coupling hub | 1 sensor A | 3 actuator A (lamination stack 2-4) |
-#   4-8 motor core seat, core lumped at node 6 (motor centre = paper node 7, 1-based) |
+#   4-8 motor core seat, motor rotor lumped at node 6 with its own m, Jp, Jt (paper node 7) |
 #   8-12 shaft | 13 actuator B (lamination stack 12-14) | 15 sensor B (paper node 16) |
 #   18 thrust disk (axial AMB) | 22 non-drive end.  Sensors sit outboard: not collocated.
 # AMB: K = 5.2e-6 N m^2/A^2, i0 = 3 A, c = 0.5 mm -> ki = 250 N/A, ks = 1.5e6 N/m.
@@ -19,39 +19,39 @@ rotor:
   beam_theory: timoshenko
   rotating_damping: 4.0e-07
   elements:
-  - {length: 0.105963, od: 0.0490921, material: steel}
-  - {length: 0.06, od: 0.0590921, material: steel}
-  - {length: 0.05, od: 0.0740921, material: steel, n: 2}
-  - {length: 0.319999, od: 0.0690921, material: steel, n: 4}
-  - {length: 0.0154221, od: 0.0590921, material: steel, n: 4}
-  - {length: 0.05, od: 0.0740921, material: steel, n: 2}
-  - {length: 0.0474512, od: 0.0590921, material: steel}
-  - {length: 0.06, od: 0.0590921, material: steel, n: 3}
-  - {length: 0.0842379, od: 0.0490921, material: steel, n: 4}
+  - {length: 0.0316008, od: 0.0504689, material: steel}
+  - {length: 0.0787676, od: 0.0604689, material: steel}
+  - {length: 0.05, od: 0.0754689, material: steel, n: 2}
+  - {length: 0.276879, od: 0.0704689, material: steel, n: 4}
+  - {length: 0.0198291, od: 0.0604689, material: steel, n: 4}
+  - {length: 0.05, od: 0.0754689, material: steel, n: 2}
+  - {length: 0.0982529, od: 0.0604689, material: steel}
+  - {length: 0.0615222, od: 0.0604689, material: steel, n: 3}
+  - {length: 0.085111, od: 0.0504689, material: steel, n: 4}
   masses:
-  - {node: 0, m: 0.547114, jp: 0.000335107, jt: 0.000240502}
-  - {node: 6, m: 19.4121, jp: 0.0478275, jt: 0.189562}
-  - {node: 18, m: 1.62926, jp: 0.00502858, jt: 0.00254484}
+  - {node: 0, m: 2.10277, jp: 0.00128795, jt: 0.000924344}
+  - {node: 6, m: 11.5663, jp: 0.0515393, jt: 0.27179}
+  - {node: 18, m: 0.961359, jp: 0.00213439, jt: 0.00108522}
 magnetic_bearings:
 - name: A
   actuator_node: 3
   sensor_node: 1
   actuator: {K: 5.2e-06, i0: 3.0, c: 0.0005, max_current: 6.0}
-  sensor: {gain: 10000.0, tau: 3.38407e-05}
-  amplifier: {gain: 1.0, tau: 3.38407e-05}
+  sensor: {gain: 10000.0, tau: 4.80875e-05}
+  amplifier: {gain: 1.0, tau: 4.80875e-05}
   controller:
-    pid: {kc: 1.11746, ti: 0.1, td: 0.000736139, tau_d: 0.000689154, form: parallel}
+    pid: {kc: 1.17375, ti: 0.1, td: 0.000581766, tau_d: 0.000344725, form: parallel}
   clearance: 0.00025
 - name: B
   actuator_node: 13
   sensor_node: 15
   actuator: {K: 5.2e-06, i0: 3.0, c: 0.0005, max_current: 6.0}
-  sensor: {gain: 10000.0, tau: 3.38407e-05}
-  amplifier: {gain: 1.0, tau: 3.38407e-05}
+  sensor: {gain: 10000.0, tau: 4.80875e-05}
+  amplifier: {gain: 1.0, tau: 4.80875e-05}
   controller:
-    pid: {kc: 1.32226, ti: 0.1, td: 7.21194e-05, tau_d: 0.000166166, form: parallel}
+    pid: {kc: 1.23074, ti: 0.1, td: 0.000233485, tau_d: 0.000143266, form: parallel}
   clearance: 0.00025
 unbalance:
-- {node: 6, me: 1.94121e-05, phase: 0.0}
+- {node: 6, me: 1.15663e-05, phase: 0.0}
 gravity: false
 model: {guyan: true, n_modes: 5}

@@ -35,22 +35,9 @@ TARGETS = {
     "rest_r1": (47.9, 0.02), "rest_r2": (60.8, 0.02),
     "rest_f1": (419.0, 0.02), "rest_f2": (855.0, 0.02),
 }
-# Not met by the calibration (docs/paper/calibration.md): key -> reason.
-_WHY = "joint fit stuck in a local minimum (rms 1.82 tol.), docs/paper/calibration.md"
-XFAIL: dict[str, str] = {
-    "open_crit_f1": "-4.2 % (24 686 rpm); " + _WHY,
-    "open_crit_f2": "+4.4 % (57 301 rpm); " + _WHY,
-    "crit_r1": "-9.9 % (2694 rpm); " + _WHY,
-    "crit_c2": "+3.0 % (7567 rpm); " + _WHY,
-    "decay_c1": "+41 % (29 570 1/s: tau = 33.8 us, traded for rest_r1/r2); " + _WHY,
-    "decay_c2": "+41 % (29 580 1/s); " + _WHY,
-    "crit_f1": "-3.6 % (24 930 rpm); " + _WHY,
-    "crit_f2": "+4.4 % (57 243 rpm); " + _WHY,
-    "decay_f2": "-47 % (0.71 1/s); " + _WHY,
-    "rest_r1": "-6.2 % (44.9 Hz); " + _WHY,
-    "rest_r2": "+6.8 % (64.9 Hz); " + _WHY,
-    "rest_f1": "-2.9 % (407 Hz); " + _WHY,
-}
+# Not met by the calibration (docs/paper/calibration.md): key -> reason. The current fit
+# meets all 18 targets, so nothing is expected to fail.
+XFAIL: dict[str, str] = {}
 
 
 @pytest.fixture(scope="module")
