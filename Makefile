@@ -7,6 +7,7 @@
 #   make lint    ruff check .
 #   make bench   setup, then every benchmarks/*.py
 #   make paper   setup, then the paper's numerical example report in docs/paper/
+#   make demo-paper  setup, then the twin demo on the paper's motor (writes out/paper_demo)
 #   make clean   remove build/ install/ log/ and caches (keeps .venv)
 #   make distclean  clean, and remove .venv too
 #
@@ -53,7 +54,7 @@ PKG_FILES := $(shell find $(SRC_DIR) -type f \( -name package.xml -o -name setup
   -not -path '*/__pycache__/*' -not -path '*.egg-info/*' 2>/dev/null)
 
 .PHONY: help setup venv build demo test lint bench clean distclean
-.PHONY: paper
+.PHONY: paper demo-paper
 
 help:
 	@sed -n 's/^#   //p' $(firstword $(MAKEFILE_LIST))
@@ -97,6 +98,11 @@ install/.stamp: $(VENV)/.stamp $(PKG_FILES)
 demo: setup
 	$(PY) -m amb_analysis.demo config/machines
 	$(PY) -m amb_analysis.twin_demo config/machines/rig_two_bearing.yaml --out out
+
+# The paper's motor through the nodes (20 000 samples at the 100 us period it picks).
+demo-paper: setup
+	$(PY) -m amb_analysis.twin_demo config/machines/five_axis_motor.yaml --out out/paper_demo \
+	  --steps 20000
 
 test: setup
 	$(PY) -m pytest -q

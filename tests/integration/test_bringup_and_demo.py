@@ -84,14 +84,18 @@ def test_bringup_reports_discovery_and_stops_cleanly_on_sigint(tmp_path):
     assert not left, f"left running: {left}\n{out}"
 
 
-def test_twin_demo_runs_end_to_end_and_writes_the_recording_and_the_analyses(tmp_path):
+PAPER_MACHINE = rh.REPO / "config" / "machines" / "five_axis_motor.yaml"
+
+
+@pytest.mark.parametrize("machine", [rh.MACHINE, PAPER_MACHINE], ids=["test_rig", "paper_motor"])
+def test_twin_demo_runs_end_to_end_and_writes_the_recording_and_the_analyses(tmp_path, machine):
     rr_chunk = pytest.importorskip("rerun.chunk")
     steps = 3000
     out = tmp_path / "out"
     env = rh.ros_env(tmp_path, rh.new_domain_id())
     t0 = time.monotonic()
     r = subprocess.run(
-        [sys.executable, "-m", "amb_analysis.twin_demo", str(rh.MACHINE), "--out", str(out),
+        [sys.executable, "-m", "amb_analysis.twin_demo", str(machine), "--out", str(out),
          "--steps", str(steps), "--config", str(CONFIG), "--timeout", "30"],
         capture_output=True, text=True, env=env, cwd=tmp_path, timeout=90)
     text = r.stdout + r.stderr
