@@ -9,13 +9,17 @@ a = +-0.25 m, shaft numerically rigid and light. Forward whirl lines meet 1x at
 Backward lines never meet 1x.
 """
 
+from pathlib import Path
+
 import numpy as np
 import pytest
+import scipy.linalg
 
 import amb_analysis as aa
 from amb_model.machine import Machine
 
 M, JP, JT, K, A = 122.7, 0.6134, 2.8625, 1.0e6, 0.25
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
@@ -101,3 +105,35 @@ def test_controller_modes_are_labelled_by_their_participation():
     assert whirl.sum() == 4  # cylindrical and conical, forward and backward
     assert all(c.kind[j].endswith("mechanical") for j in np.flatnonzero(whirl))
     assert c.controller_share.min() >= 0 and c.controller_share.max() <= 1
+
+
+def test_a_line_meeting_1x_exactly_at_a_sweep_point_counts_once():
+    speeds = np.array([0.0, 100.0, 200.0, 300.0])
+    s = (np.array([150.0, 175.0, 200.0, 225.0]) * 1j - 1.0)[:, None]
+    c = aa.Campbell(speeds, s, ("forward mechanical",), np.zeros((4, 1)))
+    assert c.critical_speeds.tolist() == [200.0]
+    shifted = aa.Campbell(speeds + 1e-3, s, ("forward mechanical",), np.zeros((4, 1)))
+    assert shifted.critical_speeds == pytest.approx([200.0 + 1e-3])
+
+
+def test_round_off_whirl_of_free_rigid_body_modes_is_no_critical_speed():
+    free = Machine.from_dict({
+        "materials": {"steel": {"E": 2.11e11, "nu": 0.3, "rho": 7810}},
+        "rotor": {"elements": [{"length": 1.5, "od": 0.05, "material": "steel", "n": 8}]},
+        "model": {"n_modes": 6}})
+    c = aa.campbell(free, np.linspace(0.0, 500.0, 51))
+    assert c.critical_speeds.size == 0  # the first bending mode (646 rad/s) is above 500
+
+
+def test_mode_shape_correlation_tells_forward_from_backward_whirl_of_one_shape():
+    from amb_analysis.tracking import _correlation_vectors
+
+    m = Machine.from_yaml(ROOT / "config" / "machines" / "rig_two_bearing.yaml")
+    loop = aa.closed_loop(m)
+    s, V = scipy.linalg.eig(loop.A(1000.0))
+    U = _correlation_vectors(V, s, loop.plant.n_modes, loop.scaling)
+    mech = np.flatnonzero((np.abs(s.imag) > 100) & (np.abs(s.imag) < 2000))
+    fwd = [j for j in mech if s[j].imag > 0]
+    for j in fwd:  # its backward partner: nearest |Im s| with the other sign
+        k = min((k for k in mech if s[k].imag < 0), key=lambda k: abs(abs(s[k].imag) - s[j].imag))
+        assert np.abs(U[:, j].conj() @ U[:, k]) ** 2 < 0.5

@@ -55,16 +55,25 @@ class Campbell:
         return np.all(self.decay > 0, axis=1)
 
     def _crossings(self) -> list[tuple[float, int]]:
+        """(speed, column) where a line with Im s > 0 meets Im s = Omega: a sign change of
+        Im s - Omega between sweep points (interpolated), or an exact hit at a point.
+        Whirl below 1e-5 of the top sweep speed counts as none: the round-off whirl of a
+        free rotor's rigid-body eigenvalues is no critical speed."""
         out = []
-        for j in range(self.eigenvalues.shape[1]):
-            if not self.kind[j].startswith("forward"):
-                continue
-            f = self.whirl[:, j] - self.speeds
-            f[np.abs(f) <= 1e-9 * max(np.abs(self.speeds).max(), 1.0)] = 0.0
-            for i in np.flatnonzero(f[:-1] * f[1:] < 0):
-                t = f[i] / (f[i] - f[i + 1])
-                speed = self.speeds[i] + t * (self.speeds[i + 1] - self.speeds[i])
-                if self.whirl[i, j] + t * (self.whirl[i + 1, j] - self.whirl[i, j]) > 0:
+        tiny = 1e-5 * max(np.abs(self.speeds).max(), 1e-9)
+        W, w = self.speeds, self.whirl
+        for j in range(w.shape[1]):
+            f = w[:, j] - W
+            f[np.abs(f) <= tiny] = 0.0
+            for i in range(f.size - 1):
+                if f[i] * f[i + 1] < 0:
+                    t = f[i] / (f[i] - f[i + 1])
+                elif f[i + 1] == 0 and (i + 2 == f.size or f[i] * f[i + 2] < 0):
+                    t = 1.0  # an exact hit at point i + 1, counted once
+                else:
+                    continue
+                speed = W[i] + t * (W[i + 1] - W[i])
+                if w[i, j] + t * (w[i + 1, j] - w[i, j]) > tiny:
                     out.append((float(speed), j))
         return sorted(out)
 
@@ -209,7 +218,8 @@ def _sweep(machine: Machine, speeds, progress=None):
         raise ValueError(f"speeds: expected a non-empty 1-D array of rad/s, "
                          f"got shape {speeds.shape}")
     modes = track_modes(loop.A0, loop.A1, speeds, loop.controller_states,
-                        n_velocity=loop.plant.n_modes, progress=progress)
+                        n_velocity=loop.plant.n_modes, scaling=loop.scaling,
+                        progress=progress)
     kinds = mode_kinds(modes.eigenvalues, modes.controller_share)
     return speeds, modes, kinds
 
@@ -236,7 +246,7 @@ def root_locus(machine: Machine, speed: float, gains, progress=None) -> RootLocu
     zero = with_gain(one, 0.0)
     base = zero.A(speed)
     modes = track_modes(base, one.A(speed) - base, gains, one.controller_states,
-                        n_velocity=one.plant.n_modes, progress=progress)
+                        n_velocity=one.plant.n_modes, scaling=one.scaling, progress=progress)
     return RootLocus(gains, modes.eigenvalues, mode_kinds(modes.eigenvalues,
                                                           modes.controller_share),
                      float(speed), machine.name)

@@ -27,12 +27,15 @@ class TrackedModes:
     controller_share: np.ndarray  # (n, k) in [0, 1]
 
 
-def _correlation_vectors(V: np.ndarray, s: np.ndarray, n_velocity: int) -> np.ndarray:
-    """Unit columns with modal velocities scaled by 1/|s|, so that forward and backward
-    whirl of one shape (velocity +-j omega x displacement) come out orthogonal."""
-    U = V.copy()
+def _correlation_vectors(V: np.ndarray, s: np.ndarray, n_velocity: int,
+                         scaling: np.ndarray) -> np.ndarray:
+    """Unit columns of the mechanical part of each mode shape, in physical (unbalanced)
+    modal coordinates, with the modal velocities scaled by 1/|s| so that forward and
+    backward whirl of one shape (velocity +-j omega x displacement) come out orthogonal.
+    Loop states (arbitrary units) stay out of the correlation."""
+    U = V[:2 * n_velocity] * scaling[:2 * n_velocity, None]
     U[:n_velocity] /= np.maximum(np.abs(s), 1.0)
-    return U / np.linalg.norm(U, axis=0)
+    return U / np.maximum(np.linalg.norm(U, axis=0), 1e-300)
 
 
 def track_modes(
@@ -41,15 +44,19 @@ def track_modes(
     params: np.ndarray,
     controller_states: slice,
     n_velocity: int,
+    scaling: np.ndarray | None = None,
     progress=None,
 ) -> TrackedModes:
     """Eigenvalues of A0 + p A1 for each p in ``params``, columns tracked across p.
 
-    ``n_velocity``: the leading states that are modal velocities (scaled in the MAC).
+    ``n_velocity``: the number of modal velocities, the leading states (followed by as many
+    modal displacements): the MAC uses these ``2 n_velocity`` states. ``scaling``: the
+    diagonal state scaling of A0/A1 (``ClosedLoop.scaling``), undone for the MAC.
     ``progress``: optional callable(i, n) called after each point.
     """
     params = np.asarray(params, dtype=float)
     n = A0.shape[0]
+    scaling = np.ones(n) if scaling is None else np.asarray(scaling, dtype=float)
     eig = np.empty((params.size, n), dtype=complex)
     share = np.empty((params.size, n))
     prev = None
@@ -59,7 +66,7 @@ def track_modes(
         P = np.abs(V * W.T)  # P[k, j] = |v_kj w_jk|
         ctrl = P[controller_states].sum(axis=0) / P.sum(axis=0)
         slope = np.einsum("ij,ji->i", W, A1 @ V)  # ds/dp = w^H A1 v
-        U = _correlation_vectors(V, s, n_velocity)
+        U = _correlation_vectors(V, s, n_velocity, scaling)
         if prev is None:
             order = np.lexsort((s.imag, np.abs(s.imag)))
         else:
