@@ -12,7 +12,8 @@
 #   the same side of its node as the actuator: with the 1 kHz amplifier of a larger
 #   machine that mode goes unstable (spill-over). Checked: stable 0..25 000 rpm, least
 #   damped mode the third bending mode (2.35 kHz, decay ~4 1/s, no structural damping
-#   modelled); sensitivity peak ~2.1 (zone A) at both bearings.
+#   modelled); sensitivity peak 3.27 (zone B) at 1351 Hz at both bearings, set by the lightly
+#   damped second bending mode (a coarse frequency grid misses it and shows ~2.1).
 name: rig_two_bearing
 materials:
   steel: {E: 2.11e11, nu: 0.3, rho: 7810}

@@ -269,3 +269,31 @@ def test_defaults_fill_the_optional_sections():
     assert machine.model.guyan is True and machine.model.n_modes is None
     assert machine.magnetic_bearings == [] and machine.gravity is False
     assert np.isclose(machine.rotor.elements[0].id, 0.0)
+
+
+def test_with_model_validates_the_new_settings_like_the_file():
+    m = Machine.from_dict(base())
+    assert m.with_model(n_modes=3).model.n_modes == 3
+    with pytest.raises(MachineError, match=r"^model\.n_modes: must be >= 1, got 0"):
+        m.with_model(n_modes=0)
+    with pytest.raises(MachineError, match=r"^model\.nmodes: unknown key"):
+        m.with_model(nmodes=4)
+    with pytest.raises(MachineError, match=r"^model\.guyan"):
+        m.with_model(guyan="no")
+
+
+def test_a_stator_link_from_a_node_to_itself_is_rejected():
+    d = base()
+    d["stator"] = {"nodes": [{"m": 5.0, "k": 1e7}], "links": [{"nodes": [0, 0], "k": 1e8}]}
+    with pytest.raises(MachineError, match=r"^stator\.links\[0\]\.nodes: a link needs two"):
+        Machine.from_dict(d)
+
+
+@pytest.mark.parametrize(("edit", "path"), [
+    (lambda d: d["rotor"]["masses"][0].update(node=True), r"rotor\.masses\[0\]\.node"),
+    (lambda d: d.update(gravity="yes"), r"gravity"),
+    (lambda d: d["rotor"]["elements"][0].update(n=2.5), r"rotor\.elements\[0\]\.n"),
+])
+def test_booleans_and_fractions_are_not_taken_for_node_indices_or_flags(edit, path):
+    with pytest.raises(MachineError, match="^" + path):
+        Machine.from_dict(edited(edit))

@@ -135,3 +135,14 @@ def test_offline_loop_levitates_from_an_off_centre_start(machine):
     assert np.abs(sim.positions[-1]).max() < 1e-7
     twin, bank = make_pair(machine, 1e-4)
     assert bank.names == twin.names == machine.axis_names
+
+
+def test_a_bearing_without_negative_stiffness_needs_an_explicit_auxiliary_stiffness():
+    d = yaml.safe_load(MACHINE.read_text())
+    for b in d["magnetic_bearings"]:
+        b["actuator"] = {"ki": 80.0, "ks": 0.0}
+        b["clearance"] = 2.5e-4
+    m = Machine.from_dict(d)
+    with pytest.raises(ValueError, match=r"aux_stiffness: the default \(20 ks\) is zero"):
+        Twin(m, 1e-4)
+    assert Twin(m, 1e-4, aux_stiffness=1e7)._k_aux.tolist() == [1e7, 1e7]

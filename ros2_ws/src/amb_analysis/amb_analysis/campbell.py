@@ -10,7 +10,7 @@ import numpy as np
 
 from amb_model.machine import Machine
 
-from . import export
+from . import arguments, export
 from .closed_loop import closed_loop, with_gain
 from .tracking import mode_kinds, track_modes
 
@@ -212,11 +212,8 @@ class RootLocus:
 
 
 def _sweep(machine: Machine, speeds, progress=None):
+    speeds = arguments.sweep("speeds", speeds, ascending=True)
     loop = closed_loop(machine)
-    speeds = np.asarray(speeds, dtype=float)
-    if speeds.ndim != 1 or speeds.size == 0:
-        raise ValueError(f"speeds: expected a non-empty 1-D array of rad/s, "
-                         f"got shape {speeds.shape}")
     modes = track_modes(loop.A0, loop.A1, speeds, loop.controller_states,
                         n_velocity=loop.plant.n_modes, scaling=loop.scaling,
                         progress=progress)
@@ -239,9 +236,8 @@ def eigen_loci(machine: Machine, speeds, progress=None) -> EigenLoci:
 def root_locus(machine: Machine, speed: float, gains, progress=None) -> RootLocus:
     """Closed-loop eigenvalues at ``speed`` [rad/s] with every controller output scaled by
     each factor of ``gains``. A_CL is affine in the factor, so modes are tracked along it."""
-    gains = np.asarray(gains, dtype=float)
-    if gains.ndim != 1 or gains.size == 0:
-        raise ValueError(f"gains: expected a non-empty 1-D array, got shape {gains.shape}")
+    gains = arguments.sweep("gains", gains, ascending=True)
+    speed = arguments.value("speed", speed)
     one = closed_loop(machine, gain=1.0)
     zero = with_gain(one, 0.0)
     base = zero.A(speed)

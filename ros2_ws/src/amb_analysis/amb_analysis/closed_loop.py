@@ -7,9 +7,9 @@ amplifier ``ka/(tau_a s + 1)`` -> control current ``i_c`` -> actuator force
 ``-ki i_c`` on the rotor. With every gain positive the loop restores (net DC
 stiffness ``ki ka kc ksens - ks``).
 
-State order of the closed loop: plant modal states ``[eta', eta]``, then per
-bearing the sensor, controller and amplifier states, each scaled by a power of 2
-(diagonal balancing, ``ClosedLoop.scaling``). ``A_CL(Omega) = A0 + Omega
+State order of the closed loop: plant modal states ``[eta', eta]``, then the sensor
+states of every bearing, then their controller states, then their amplifier states, each
+state scaled by a power of 2 (diagonal balancing, ``ClosedLoop.scaling``). ``A_CL(Omega) = A0 + Omega
 A1``: everything that does not depend on speed is built once.
 """
 

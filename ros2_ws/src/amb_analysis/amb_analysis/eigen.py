@@ -8,6 +8,7 @@ import scipy.linalg as la
 from amb_model.machine import Machine
 from amb_model.plant import modal_plant
 
+from . import arguments
 from .closed_loop import closed_loop as build_closed_loop
 
 
@@ -18,6 +19,7 @@ def eigenvalues(machine: Machine, speed: float, closed_loop: bool = True) -> np.
     bearings), with the machine's own reduction. Nothing is filtered: an undamped mode is
     the pair +-j omega at rest, rigid-body modes of a free rotor are near-zero values.
     """
+    speed = arguments.value("speed", speed)
     if closed_loop:
         return la.eigvals(build_closed_loop(machine).A(speed))
     return la.eigvals(modal_plant(machine, bearings=False).A(speed))

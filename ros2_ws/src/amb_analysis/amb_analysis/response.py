@@ -11,7 +11,7 @@ import scipy.linalg as la
 
 from amb_model.machine import Machine
 
-from . import export
+from . import arguments, export
 from .closed_loop import closed_loop
 from .conditioning import sweep_warnings
 
@@ -117,7 +117,7 @@ class StaticResponse:
 def _nodes(machine: Machine, nodes) -> tuple[int, ...]:
     if nodes is None:
         return tuple(range(machine.n_nodes))
-    out = tuple(int(n) for n in np.atleast_1d(nodes))
+    out = tuple(arguments.count("nodes", n) for n in np.atleast_1d(nodes).tolist())
     for n in out:
         if not 0 <= n < machine.n_nodes:
             raise ValueError(f"nodes: node {n} does not exist (rotor has {machine.n_nodes} "
@@ -134,8 +134,8 @@ def unbalance_response(machine: Machine, speeds, nodes=None, progress=None) -> U
     if not machine.unbalance:
         raise ValueError("unbalance: the machine file defines no unbalance")
     nodes = _nodes(machine, nodes)
+    speeds = arguments.sweep("speeds", speeds)
     loop = closed_loop(machine)
-    speeds = np.asarray(speeds, dtype=float)
     b = loop.B_force @ loop.unbalance_force(machine)  # once per sweep
     out = np.vstack([loop.C_nodes[list(nodes)], loop.C_sensor, loop.C_current])
     eye = np.eye(loop.n_states)
@@ -161,6 +161,7 @@ def unbalance_response(machine: Machine, speeds, nodes=None, progress=None) -> U
 def static_response(machine: Machine, speed: float = 0.0) -> StaticResponse:
     """Solve -A_CL(Omega) zeta = B F_n (eq. 26): static loads and gravity, integral action
     honoured (A_CL depends on speed through rotating damping)."""
+    speed = arguments.value("speed", speed)
     loop = closed_loop(machine)
     f = loop.static_force(machine)
     try:

@@ -16,6 +16,8 @@ from amb_controller.discrete import DiscreteController
 from amb_model.machine import Machine, MagneticBearing
 from amb_model.sampled import SampledStep, sample, sensed_plant
 
+from . import arguments
+
 
 def bearing_controller(bearing: MagneticBearing, dt: float, n_axes: int = 2,
                        method: str = "tustin") -> DiscreteController:
@@ -64,14 +66,36 @@ def sampled_loop_matrix(step: SampledStep, C_voltage: np.ndarray,
     return T
 
 
+class SampledLoop:
+    """The sampled loop at one period: plant side and discrete laws built once, the
+    transition matrix and its eigenvalues at any speed."""
+
+    def __init__(self, machine: Machine, dt: float, delay_steps: int = 0,
+                 method: str = "tustin") -> None:
+        self.dt = arguments.value("dt", dt)
+        if not self.dt > 0:
+            raise ValueError(f"dt: must be > 0 s, got {dt}")
+        self.delay_steps = arguments.count("delay_steps", delay_steps)
+        self.sensed = sensed_plant(machine)
+        self.laws = [bearing_controller(b, self.dt, method=method)
+                     for b in machine.magnetic_bearings]
+
+    def matrix(self, speed: float) -> np.ndarray:
+        """Closed-loop transition matrix over one sample at ``speed`` [rad/s]."""
+        step = sample(self.sensed, arguments.value("speed", speed), self.dt)
+        return sampled_loop_matrix(step, self.sensed.C_voltage, self.laws, self.delay_steps)
+
+    def eigenvalues(self, speed: float) -> np.ndarray:
+        """s-plane eigenvalues ``ln(z)/dt`` [1/s] (z = 0 maps to -inf)."""
+        z = la.eigvals(self.matrix(speed))
+        with np.errstate(divide="ignore"):
+            return np.log(z.astype(complex)) / self.dt
+
+
 def discrete_eigenvalues(machine: Machine, speed: float, dt: float, delay_steps: int = 0,
                          method: str = "tustin") -> np.ndarray:
-    """s-plane eigenvalues ``ln(z)/dt`` of the sampled loop (z = 0 maps to -inf)."""
-    sensed = sensed_plant(machine)
-    nd = sensed.B_force.shape[1]
-    zero = np.zeros(nd, dtype=complex)
-    step = sample(sensed, speed, dt, zero, zero)
-    laws = [bearing_controller(b, dt, method=method) for b in machine.magnetic_bearings]
-    z = la.eigvals(sampled_loop_matrix(step, sensed.C_voltage, laws, delay_steps))
-    with np.errstate(divide="ignore"):
-        return np.log(z.astype(complex)) / dt
+    """s-plane eigenvalues ``ln(z)/dt`` of the sampled loop (z = 0 maps to -inf).
+
+    For many speeds at one period, build a :class:`SampledLoop` once instead.
+    """
+    return SampledLoop(machine, dt, delay_steps, method).eigenvalues(speed)

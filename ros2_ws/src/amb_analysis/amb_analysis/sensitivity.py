@@ -20,7 +20,7 @@ from scipy.optimize import minimize_scalar
 
 from amb_model.machine import Machine
 
-from . import export
+from . import arguments, export
 from .closed_loop import closed_loop
 from .conditioning import sweep_warnings
 
@@ -95,9 +95,8 @@ def sensitivity(
         raise ValueError(f"bearing: no bearing named {bearing!r}, expected one of {names}")
     if axis not in ("x", "y"):
         raise ValueError(f"axis: expected 'x' or 'y', got {axis!r}")
-    f = np.asarray(frequencies_hz, dtype=float)
-    if f.ndim != 1 or f.size == 0 or np.any(f <= 0):
-        raise ValueError("frequencies_hz: expected a non-empty 1-D array of positive Hz")
+    f = np.sort(arguments.sweep("frequencies_hz", frequencies_hz, positive=True))
+    speed = arguments.value("speed", speed)
     loop = closed_loop(machine)
     j = names.index(bearing)
     A = _real_form(loop.A(speed))

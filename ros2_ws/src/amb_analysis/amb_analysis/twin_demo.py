@@ -41,7 +41,7 @@ from . import bringup
 from .__main__ import critical_speed_lines, mode_table, stability_verdict
 from .campbell import Campbell, campbell
 from .demo import free_free, natural_frequencies_hz
-from .sampled_loop import discrete_eigenvalues
+from .sampled_loop import SampledLoop
 
 RPM = math.pi / 30.0
 ANALYSES = ("campbell", "eigen_loci", "unbalance_response", "static_response", "root_locus",
@@ -103,8 +103,9 @@ def rigid_body_modes(result: Campbell, bending_hz: float) -> list[int]:
 
 def least_decay_sampled(machine: Machine, speeds: np.ndarray, dt: float) -> float:
     worst = math.inf
+    loop = SampledLoop(machine, dt)  # built once for all speeds
     for w in speeds:
-        s = discrete_eigenvalues(machine, float(w), dt)
+        s = loop.eigenvalues(float(w))
         s = s[np.isfinite(s)]
         worst = min(worst, float(-s.real.max()))
     return worst

@@ -13,7 +13,15 @@ from typing import Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictBool,
+    StrictInt,
+    ValidationError,
+    model_validator,
+)
 
 __all__ = ["Machine", "MachineError", "G_ACCEL"]
 
@@ -86,7 +94,7 @@ class Element(_Section):
     od: float = Field(gt=0)  # m
     id: float = Field(default=0.0, ge=0)  # m
     material: str
-    n: int = Field(default=1, ge=1)
+    n: StrictInt = Field(default=1, ge=1)
 
     @model_validator(mode="after")
     def _hollow(self) -> Element:
@@ -98,7 +106,7 @@ class Element(_Section):
 class Mass(_Section):
     """A disk or concentrated mass on a rotor node."""
 
-    node: int = Field(ge=0)
+    node: StrictInt = Field(ge=0)
     m: float = Field(ge=0)  # kg
     jp: float = Field(default=0.0, ge=0)  # kg m^2, polar
     jt: float = Field(default=0.0, ge=0)  # kg m^2, transverse
@@ -122,10 +130,10 @@ class Rotor(_Section):
 class Support(_Section):
     """Passive isotropic spring/damper from a rotor node to ground (or to ``to_node``)."""
 
-    node: int = Field(ge=0)
+    node: StrictInt = Field(ge=0)
     k: float = Field(default=0.0, ge=0)  # N/m
     c: float = Field(default=0.0, ge=0)  # N s/m
-    to_node: int | None = Field(default=None, ge=0)
+    to_node: StrictInt | None = Field(default=None, ge=0)
 
 
 class StatorNode(_Section):
@@ -137,7 +145,7 @@ class StatorNode(_Section):
 
 
 class StatorLink(_Section):
-    nodes: tuple[int, int]
+    nodes: tuple[StrictInt, StrictInt]
     k: float = Field(default=0.0, ge=0)
     c: float = Field(default=0.0, ge=0)
 
@@ -235,10 +243,10 @@ class Controller(_Section):
 
 class MagneticBearing(_Section):
     name: str = Field(min_length=1)
-    actuator_node: int = Field(ge=0)
-    sensor_node: int = Field(ge=0)
-    stator_actuator_node: int | None = Field(default=None, ge=0)
-    stator_sensor_node: int | None = Field(default=None, ge=0)
+    actuator_node: StrictInt = Field(ge=0)
+    sensor_node: StrictInt = Field(ge=0)
+    stator_actuator_node: StrictInt | None = Field(default=None, ge=0)
+    stator_sensor_node: StrictInt | None = Field(default=None, ge=0)
     actuator: Actuator
     sensor: Lag  # V/m, s
     amplifier: Lag  # A/V, s
@@ -247,20 +255,20 @@ class MagneticBearing(_Section):
 
 
 class Unbalance(_Section):
-    node: int = Field(ge=0)
+    node: StrictInt = Field(ge=0)
     me: float = Field(ge=0)  # kg m
     phase: float = 0.0  # rad
 
 
 class StaticLoad(_Section):
-    node: int = Field(ge=0)
+    node: StrictInt = Field(ge=0)
     fx: float = 0.0  # N
     fy: float = 0.0  # N
 
 
 class ModelSettings(_Section):
-    guyan: bool = True
-    n_modes: int | None = Field(default=None, ge=1)
+    guyan: StrictBool = True
+    n_modes: StrictInt | None = Field(default=None, ge=1)
 
 
 class Machine(_Section):
@@ -277,7 +285,7 @@ class Machine(_Section):
     magnetic_bearings: list[MagneticBearing] = []
     unbalance: list[Unbalance] = []
     static_loads: list[StaticLoad] = []
-    gravity: bool = False
+    gravity: StrictBool = False
     model: ModelSettings = ModelSettings()
 
     @model_validator(mode="after")
@@ -305,6 +313,9 @@ class Machine(_Section):
         n_stator = len(self.stator.nodes) if self.stator else 0
         if self.stator:
             for i, link in enumerate(self.stator.links):
+                if link.nodes[0] == link.nodes[1]:
+                    raise ValueError(f"stator.links[{i}].nodes: a link needs two different "
+                                     f"stator nodes, got {list(link.nodes)}")
                 for j, a in enumerate(link.nodes):
                     if a >= n_stator:
                         raise ValueError(
@@ -366,8 +377,13 @@ class Machine(_Section):
             raise MachineError(f"{path}: {exc}") from None
 
     def with_model(self, **settings: Any) -> Machine:
-        """A copy with other reduction settings, e.g. ``m.with_model(n_modes=8)``."""
-        return self.model_copy(update={"model": self.model.model_copy(update=settings)})
+        """A copy with other reduction settings, e.g. ``m.with_model(n_modes=8)``,
+        validated like the file's ``model`` section."""
+        try:
+            model = ModelSettings.model_validate({**self.model.model_dump(), **settings})
+        except ValidationError as exc:
+            raise MachineError(_describe(exc, prefix="model")) from None
+        return self.model_copy(update={"model": model})
 
     def bearing(self, name: str) -> MagneticBearing:
         """The magnetic bearing called ``name``."""
@@ -396,11 +412,11 @@ class Machine(_Section):
         return [f"{b.name}.{a}" for b in self.magnetic_bearings for a in ("x", "y")]
 
 
-def _describe(exc: ValidationError) -> str:
+def _describe(exc: ValidationError, prefix: str = "") -> str:
     """One line per problem: ``path: what was expected, got value``."""
     lines = []
     for err in exc.errors():
-        path = _path(err["loc"])
+        path = _path(((prefix,) if prefix else ()) + tuple(err["loc"]))
         msg = err["msg"].removeprefix("Value error, ")
         kind = err["type"]
         if kind == "extra_forbidden":

@@ -105,22 +105,26 @@ class SampledStep:
     dt: float
 
 
-def sample(sensed: SensedPlant, speed: float, dt: float, f_static: np.ndarray,
-           f_unbalance: np.ndarray) -> SampledStep:
+def sample(sensed: SensedPlant, speed: float, dt: float, b_static: np.ndarray | None = None,
+           b_unbalance: np.ndarray | None = None) -> SampledStep:
     """Exact step of the sensed plant at constant ``speed`` [rad/s] over ``dt`` [s].
 
-    The unbalance phasor ``p`` (state, ``p' = j Omega p``, ``p_0 = 1`` at t = 0) and the
-    constant static force are part of the exponential, so no input is approximated but
-    the coil current, which the amplifier model of the controller holds.
+    ``b_static = B_force F_n`` and ``b_unbalance = B_force F_r`` (state-space vectors,
+    projected once by the caller; None = no such force). The unbalance phasor ``p``
+    (state, ``p' = j Omega p``, ``p_0 = 1`` at t = 0) and the constant static force are
+    part of the exponential, so no input is approximated but the coil current, which the
+    amplifier model of the controller holds.
     """
     n, nb = sensed.n_states, sensed.B_current.shape[1]
     A = np.zeros((n + 1, n + 1), dtype=complex)
     A[:n, :n] = sensed.A(speed)
-    A[:n, n] = speed**2 * (sensed.B_force @ f_unbalance)
+    if b_unbalance is not None:
+        A[:n, n] = speed**2 * b_unbalance
     A[n, n] = 1j * speed
     B = np.zeros((n + 1, nb + 1), dtype=complex)
     B[:n, :nb] = sensed.B_current
-    B[:n, nb] = sensed.B_force @ f_static
+    if b_static is not None:
+        B[:n, nb] = b_static
     Ad, Bd = zoh(A, B, dt)
     return SampledStep(
         Ad=Ad[:n, :n], Bd=Bd[:n, :nb], b_static=Bd[:n, nb], b_unbalance=Ad[:n, n],
@@ -145,6 +149,8 @@ class SampledPlant:
         model = self.sensed.plant.model
         self.f_static = static_force(machine, model)
         self.f_unbalance = unbalance_force(machine, model)
+        self._b_static = self.sensed.B_force @ self.f_static  # projected once
+        self._b_unbalance = self.sensed.B_force @ self.f_unbalance
         n, nb = self.sensed.n_states, self.sensed.B_current.shape[1]
         self._n, self._nb = n, nb
         # stacked vector [x; i; p; 1] and the product's target [x; p]
@@ -156,7 +162,7 @@ class SampledPlant:
         self._build(speed)
 
     def _build(self, speed: float) -> None:
-        s = sample(self.sensed, speed, self.dt, self.f_static, self.f_unbalance)
+        s = sample(self.sensed, speed, self.dt, self._b_static, self._b_unbalance)
         n, nb = self._n, self._nb
         F = np.zeros((n + 1, n + nb + 2), dtype=complex)
         F[:n, :n] = s.Ad

@@ -219,9 +219,18 @@ class Twin:
         C_vel = np.zeros_like(C_gap)
         C_vel[:, :n] = np.array(rows)
         self._C_vel = C_vel
-        mass = float(np.real(np.sum(p.model.M.diagonal()[p.model.translation_dofs])))
-        k_aux = 20 * self._ks if aux_stiffness is None else np.full(self.n_bearings,
-                                                                    float(aux_stiffness))
+        r = np.zeros(p.model.n_dofs)
+        r[p.model.translation_dofs] = 1.0
+        mass = float(r @ (p.model.M @ r))  # rotor mass: r^T M r for the rigid translation
+        if aux_stiffness is None:
+            soft = [b.name for b, ks in zip(bearings, self._ks, strict=True)
+                    if ks == 0 and b.clearance is not None]
+            if soft:
+                raise ValueError(f"aux_stiffness: the default (20 ks) is zero for bearing(s) "
+                                 f"{soft} with ks = 0; give aux_stiffness [N/m]")
+            k_aux = 20 * self._ks
+        else:
+            k_aux = np.full(self.n_bearings, float(aux_stiffness))
         m_b = mass / self.n_bearings
         c_aux = (2 * 0.3 * np.sqrt(k_aux * m_b) if aux_damping is None
                  else np.full(self.n_bearings, float(aux_damping)))
