@@ -112,6 +112,7 @@ class Probe:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.messages: dict[str, list] = {}
+        self.subscriptions: dict = {}
 
     def record(self, msg_type, topic: str, depth: int = 100000, keep=None):
         """Keep every message of ``topic`` (``keep(msg)`` to transform it) in a list."""
@@ -120,9 +121,16 @@ class Probe:
         box = self.messages.setdefault(topic, [])
         qos = QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE)
-        self.node.create_subscription(msg_type, topic,
-                                      (lambda m: box.append(keep(m))) if keep else box.append, qos)
+        self.subscriptions[topic] = self.node.create_subscription(
+            msg_type, topic, (lambda m: box.append(keep(m))) if keep else box.append, qos)
         return box
+
+    def wait_for_publisher(self, topic: str, timeout: float = 30.0, watch=()) -> None:
+        """Until the recording of ``topic`` has matched a publisher: a lockstep run can end
+        before a late-discovered publisher's first message would reach us."""
+        sub = self.subscriptions[topic]
+        self.spin_until(lambda: sub.get_publisher_count() > 0, timeout,
+                        f"a publisher of {topic}", watch=watch)
 
     def spin_until(self, predicate, timeout: float, what: str = "condition",
                    watch: tuple[NodeProcess, ...] = ()) -> None:

@@ -44,14 +44,21 @@ def lockstep_run(tmp_path, n_steps: int, model_params: dict, dt: float = DT):
               "min_subscribers": 2, **model_params}
     ctrl = rh.NodeProcess("amb_controller.controller_node",
                           {"machine": str(rh.MACHINE), "dt": dt}, tmp_path, env)
+    try:  # the whole run may take less than discovery: see the controller before starting
+        probe.wait_for_publisher("/amb/currents", watch=(ctrl,))
+    except (TimeoutError, RuntimeError) as exc:
+        ctrl.stop()
+        probe.close()
+        raise AssertionError(f"{exc}\n--- controller\n{ctrl.output()}") from None
     model = rh.NodeProcess("amb_model.model_node", params, tmp_path, env)
     try:
         probe.spin_until(lambda: (len({k for k, _ in sensors}) >= n_steps
                                   and len({k for k, _ in currents}) >= n_steps),
                          timeout=60, what=f"{n_steps} lockstep samples", watch=(model, ctrl))
     except (TimeoutError, RuntimeError) as exc:
-        raise AssertionError(f"{exc}\n--- model\n{model.output()}\n--- controller\n"
-                             f"{ctrl.output()}") from None
+        raise AssertionError(f"{exc} (got {len({k for k, _ in sensors})} samples, "
+                             f"{len({k for k, _ in currents})} answers)\n--- model\n"
+                             f"{model.output()}\n--- controller\n{ctrl.output()}") from None
     finally:
         codes = model.stop(), ctrl.stop()
         probe.close()

@@ -9,8 +9,8 @@ stiffness ``ki ka kc ksens - ks``).
 
 State order of the closed loop: plant modal states ``[eta', eta]``, then the sensor
 states of every bearing, then their controller states, then their amplifier states, each
-state scaled by a power of 2 (diagonal balancing, ``ClosedLoop.scaling``). ``A_CL(Omega) = A0 + Omega
-A1``: everything that does not depend on speed is built once.
+state scaled by a power of 2 (diagonal balancing, ``ClosedLoop.scaling``).
+``A_CL(Omega) = A0 + Omega A1``: everything that does not depend on speed is built once.
 """
 
 from __future__ import annotations
