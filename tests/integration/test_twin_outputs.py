@@ -4,6 +4,10 @@ writes its results under output_dir and names them in a JSON summary."""
 from __future__ import annotations
 
 import json
+import socket
+import subprocess
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -75,3 +79,45 @@ def test_analysis_services_write_under_output_dir_and_answer_a_json_summary(tmp_
         code = node.stop()
         probe.close()
     assert code == 0, node.output()
+
+
+def _listening(port: int) -> set[str]:
+    """Local addresses listening on ``port`` (IPv4), from /proc/net/tcp."""
+    found = set()
+    for line in Path("/proc/net/tcp").read_text().splitlines()[1:]:
+        local, state = line.split()[1], line.split()[3]
+        addr, p = local.split(":")
+        if state == "0A" and int(p, 16) == port:
+            found.add(".".join(str(int(addr[i:i + 2], 16)) for i in (6, 4, 2, 0)))
+    return found
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_orbit_viewer_web_mode_serves_on_loopback_only_and_stops_its_server(tmp_path):
+    grpc, web = _free_port(), _free_port()
+    env = rh.ros_env(tmp_path, rh.new_domain_id())
+    viewer = rh.NodeProcess("amb_analysis.orbit_viewer",
+                            {"output": "web", "grpc_port": grpc, "web_port": web}, tmp_path, env)
+    try:
+        deadline = time.monotonic() + 30
+        while not (_listening(grpc) and _listening(web)):
+            assert viewer.alive(), viewer.output()
+            assert time.monotonic() < deadline, f"no rerun server: {viewer.output()}"
+            time.sleep(0.1)  # polling the socket table, not guessing a delay
+        assert _listening(grpc) == {"127.0.0.1"} and _listening(web) == {"127.0.0.1"}
+    finally:
+        code = viewer.stop()
+    assert code == 0, viewer.output()
+    deadline = time.monotonic() + 10
+    while _listening(grpc) or _listening(web):
+        assert time.monotonic() < deadline, (
+            "the viewer's rerun server outlived it: "
+            + "\n".join(line for line in subprocess.run(
+                ["ps", "-eo", "pid,ppid,args"], capture_output=True, text=True
+            ).stdout.splitlines() if "rerun" in line))
+        time.sleep(0.1)

@@ -10,6 +10,12 @@ printed 127.0.0.1 address).
 
 from __future__ import annotations
 
+import ctypes
+import os
+import signal
+import subprocess
+from pathlib import Path
+
 import numpy as np
 import rerun as rr
 from rcl_interfaces.msg import ParameterDescriptor
@@ -70,6 +76,23 @@ def log_columns(rec: rr.RecordingStream, names: list[str], t: np.ndarray, v: np.
                          columns=rr.Points2D.columns(positions=xy, radii=np.full(len(t), 0.05)))
 
 
+def _die_with_parent() -> None:
+    """In the child: SIGTERM when the viewer process ends, however it ends (Linux
+    prctl PR_SET_PDEATHSIG), so a crash or a Ctrl-C during start-up leaves no server."""
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass  # not Linux: close() still stops the server on a clean shutdown
+
+
+def rerun_binary() -> str:
+    """The viewer binary the rerun-sdk wheel ships (not the venv's ``rerun`` script, a
+    Python wrapper that does not pass signals on to the binary it starts)."""
+    import rerun_cli
+
+    return os.path.join(os.path.dirname(rerun_cli.__file__), "rerun")
+
+
 class OrbitViewer(Node):
     def __init__(self) -> None:
         super().__init__("amb_orbit_viewer")
@@ -78,16 +101,22 @@ class OrbitViewer(Node):
                                                                       dynamic_typing=True))
         p = {n: self.get_parameter(n).value for n in PARAMETERS}
         self.rec = rr.RecordingStream("amb_orbits")
+        self._server: subprocess.Popen | None = None
         out = str(p["output"])
         if out == "spawn":
             self.rec.spawn()
         elif out == "web":
-            uri = self.rec.serve_grpc(grpc_port=int(p["grpc_port"]))
-            rr.serve_web_viewer(web_port=int(p["web_port"]), open_browser=False, connect_to=uri)
-            self.get_logger().info(f"web viewer on http://127.0.0.1:{p['web_port']}")
+            # The SDK's own servers listen on every interface; the rerun CLI can bind
+            # loopback, so the viewer runs as a child process and we stream to it.
+            grpc, web = int(p["grpc_port"]), int(p["web_port"])
+            self._server = subprocess.Popen(
+                [rerun_binary(), "--serve-web", "--bind", "127.0.0.1", "--port", str(grpc),
+                 "--web-viewer-port", str(web)],
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                preexec_fn=_die_with_parent)
+            self.rec.connect_grpc(f"rerun+http://127.0.0.1:{grpc}/proxy")
+            self.get_logger().info(f"web viewer on http://127.0.0.1:{web} (loopback only)")
         else:
-            from pathlib import Path
-
             Path(out).parent.mkdir(parents=True, exist_ok=True)
             self.rec.save(out)
         self.buffer = OrbitBuffer(p["capacity"])
@@ -121,6 +150,12 @@ class OrbitViewer(Node):
         self.flush()
         self.rec.flush()
         self.rec.disconnect()
+        if self._server is not None:  # the web viewer we started, by its own handle
+            self._server.send_signal(signal.SIGINT)
+            try:
+                self._server.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self._server.kill()
 
 
 def main(args=None) -> None:
