@@ -148,7 +148,7 @@ class OrbitViewer(Node):
 
     def close(self) -> None:
         self.flush()
-        self.rec.flush()
+        self.rec.flush(timeout_sec=5.0)  # never hang the shutdown on a stuck sink
         self.rec.disconnect()
         if self._server is not None:  # the web viewer we started, by its own handle
             self._server.send_signal(signal.SIGINT)
