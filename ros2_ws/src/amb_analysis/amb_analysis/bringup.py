@@ -156,7 +156,9 @@ def stop_nodes(nodes, timeout: float = 10.0, say=None) -> dict[str, int]:
         try:
             n.proc.wait(timeout=max(deadline - time.monotonic(), 0.1))
         except subprocess.TimeoutExpired:
-            say(f"{n.name} did not stop, killing pid {n.pid}")
+            say(f"{n.name} did not stop, killing pid {n.pid} (its stacks are in its log)")
+            n.proc.send_signal(signal.SIGUSR1)  # faulthandler: dump the stacks first
+            time.sleep(0.5)
             n.proc.kill()
             n.proc.wait()
         n.close_log()

@@ -8,6 +8,8 @@ model has), then a clean shutdown on Ctrl-C / SIGINT: ``close()`` if the node ha
 
 from __future__ import annotations
 
+import faulthandler
+import signal
 from collections.abc import Callable
 
 import rclpy
@@ -16,7 +18,12 @@ from rclpy.node import Node
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> None:
-    """Build the node with ``factory`` and spin it until shutdown."""
+    """Build the node with ``factory`` and spin it until shutdown.
+
+    SIGUSR1 dumps every thread's stack to stderr (the node's log): supervisors send it to
+    a node that does not stop on SIGINT before they kill it, so a hang leaves its trace.
+    """
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     rclpy.init(args=args)
     node = None
     try:
