@@ -67,14 +67,7 @@ class LoopMatrices:
 
 def _block_diag(systems: list[StateSpace]) -> LoopMatrices:
     def diag(mats: list[np.ndarray]) -> np.ndarray:
-        rows = sum(m.shape[0] for m in mats)
-        cols = sum(m.shape[1] for m in mats)
-        out = np.zeros((rows, cols))
-        r = c = 0
-        for m in mats:
-            out[r : r + m.shape[0], c : c + m.shape[1]] = m
-            r, c = r + m.shape[0], c + m.shape[1]
-        return out
+        return la.block_diag(*mats) if mats else np.zeros((0, 0))  # no bearings: no loop
 
     return LoopMatrices(
         A=diag([s.A for s in systems]),
@@ -90,7 +83,8 @@ class ClosedLoop:
 
     ``F`` is a complex force vector over the full DOF map (static loads as they are,
     unbalance as ``Omega^2 F_r``). ``B_disturbance`` injects an additive signal at each
-    bearing's amplifier input and ``C_amp_input`` reads that signal back (sensitivity).
+    bearing's amplifier input and ``C_amp_input`` reads that signal back; with the
+    injection itself, S = 1 + C_amp_input (sI - A)^-1 B_disturbance (sensitivity).
     """
 
     A0: np.ndarray
@@ -101,7 +95,6 @@ class ClosedLoop:
     B_disturbance: np.ndarray  # (n, n_bearings), real signal at the amplifier input [V]
     C_amp_input: np.ndarray  # (n_bearings, n)
     C_current: np.ndarray  # (n_bearings, n): control current i_c [A]
-    D_amp_input: np.ndarray  # (n_bearings, n_bearings) identity: feed-through of the injection
     n_plant: int  # leading states that belong to the mechanical plant
     plant: ModalPlant
     loops: tuple[BearingLoop, ...]
@@ -193,7 +186,6 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], gain: float = 1.0,
         B_disturbance=Bd * left,
         C_amp_input=vc * right,
         C_current=i_c * right,
-        D_amp_input=np.eye(len(loops)),
         n_plant=np_,
         plant=plant,
         loops=tuple(loops),
