@@ -55,3 +55,5 @@ gravity: true
 model:
   guyan: true
   n_modes: 8
+twin:
+  dt: 2.0e-5                 # s: the sampled loop of this controller is unstable at 1e-4 s

@@ -3,11 +3,18 @@
 Subscribes ``/amb/sensors`` (JointState, position = measured displacement [m]) and answers
 every sample on ``/amb/currents`` (JointState, effort = control current [A], header = the
 sample answered). ``~/enable`` (std_srvs/SetBool) levitates or drops. Parameters:
-``machine`` (the controller, amplifier and sensor-gain sections are read from it), ``dt``
-(loop period the laws are discretised at [s]), ``method`` (tustin | zoh), ``gain_scale``
-(live), ``enabled``, ``watchdog_timeout`` [s]: no sensor sample for that long resets the
-laws, sends zero current once and reports ERROR on ``/diagnostics`` until samples return.
+``machine`` (the controller, amplifier, sensor-gain and clearance sections are read from
+it), ``dt`` (loop period the laws are discretised at [s]; 0 = the machine file's
+``twin.dt``), ``method`` (tustin | zoh), ``gain_scale`` (live), ``enabled``,
+``watchdog_timeout`` [s]: no sensor sample for that long resets the laws, sends zero
+current once and reports ERROR on ``/diagnostics`` until samples return;
+``allow_unstable``: run a law whose sampled loop at dt is unstable (refused otherwise).
 A bad value is refused with its reason and the node keeps what it had.
+
+Every sample is sorted by :class:`amb_model.lockstep.SampleGate`: malformed, non-finite
+or stale samples never reach the laws and get no answer (counted by reason); a repeated
+stamp gets the same answer again; the spacing of the stamps is checked against dt.
+The laws clamp their output to the bearing's ``max_current``.
 """
 
 from __future__ import annotations
@@ -23,21 +30,24 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
+from amb_model.lockstep import SampleGate, stamp_ns
 from amb_model.machine import Machine
 from amb_model.node_main import run_node
-from amb_model.twin import controller_settings
+from amb_model.twin import controller_settings, runaway_bounds
 
 from .channel import ControllerBank, watchdog_expired
 from .discrete import METHODS
 
 PARAMETERS = {
     "machine": ("", "machine description file (YAML, API.md)"),
-    "dt": (1e-4, "loop period the laws are discretised at [s] (the model's dt)"),
+    "dt": (0.0, "loop period the laws are discretised at [s] (the model's dt); 0 = the "
+                "machine file's twin.dt"),
     "method": ("tustin", "discretisation of controller + amplifier: tustin or zoh"),
     "gain_scale": (1.0, "factor on every law's output (live)"),
     "enabled": (True, "levitate at start"),
     "watchdog_timeout": (0.5, "no sensor data for this long gives zero current [s]"),
     "status_period": (0.2, "wall period of /diagnostics [s]"),
+    "allow_unstable": (False, "run a law whose sampled loop at dt is unstable"),
 }
 LIVE = {"gain_scale", "enabled", "watchdog_timeout", "status_period"}
 
@@ -59,19 +69,45 @@ def check_live(p: dict) -> None:
     _positive(p, "status_period")
 
 
-def build_bank(p: dict) -> ControllerBank:
-    """Validate the parameters and build the laws; ValueError names the bad parameter."""
+def law_verdict(machine: Machine, dt: float, method: str):
+    """Start-up verdict of the machine's own sampled loop at ``dt`` [s], the answer in the
+    same sample (no input delay), at standstill (amb_analysis, imported here only: that
+    package depends on this one)."""
+    from amb_analysis.startup_check import loop_verdict
+
+    v = loop_verdict(machine, dt, 0, method, speed=0.0, search=False)
+    return v if v.stable else loop_verdict(machine, dt, 0, method, speed=0.0, search=True)
+
+
+def build_bank(p: dict) -> tuple[ControllerBank, Machine, str]:
+    """Validate the parameters and build the laws; ValueError names the bad parameter or,
+    for a law whose sampled loop is unstable at dt, the dt, the growing mode and the
+    largest stable dt found. Returns the bank, the machine and the verdict sentence."""
     check_live(p)
-    dt = _positive(p, "dt")
+    v = p["dt"]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= 0):
+        raise ValueError(f"dt: must be a number > 0 [s] (0 = the machine file's twin.dt), "
+                         f"got {v!r}")
     if p["method"] not in METHODS:
         raise ValueError(f"method: expected one of {METHODS}, got {p['method']!r}")
+    if not isinstance(p["allow_unstable"], bool):
+        raise ValueError(f"allow_unstable: must be true or false, got {p['allow_unstable']!r}")
     if not p["machine"]:
         raise ValueError("machine: no machine file given (parameter 'machine')")
     machine = Machine.from_yaml(p["machine"])
     if not machine.magnetic_bearings:
         raise ValueError(f"machine: {p['machine']} has no magnetic bearings")
-    return ControllerBank(controller_settings(machine), dt, method=p["method"],
+    dt = float(v) if v else machine.twin.dt
+    if dt is None:
+        raise ValueError(f"dt: 0 means the machine file's twin.dt, which {p['machine']} does "
+                         "not give; set dt [s] or add twin: {dt: ...} to the machine file")
+    bank = ControllerBank(controller_settings(machine), dt, method=p["method"],
                           gain_scale=float(p["gain_scale"]), enabled=p["enabled"])
+    verdict = law_verdict(machine, dt, p["method"])
+    if not verdict.stable and not p["allow_unstable"]:
+        raise ValueError(f"refused: {verdict.sentence()}; set allow_unstable:=true to run it "
+                         "anyway")
+    return bank, machine, verdict.sentence()
 
 
 class ControllerNode(Node):
@@ -84,8 +120,10 @@ class ControllerNode(Node):
         self.p = p
         self.bank: ControllerBank | None = None
         self.error = ""
+        self._last_sample: float | None = None
+        self._tripped = False
         try:
-            self._install(p, build_bank(p))
+            self._install(p, *build_bank(p))
         except ValueError as exc:
             self.error = str(exc)
             self.get_logger().error(f"refused: {exc}; idle until a valid configuration is set")
@@ -95,23 +133,36 @@ class ControllerNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(JointState, "/amb/sensors", self._on_sample, qos)
         self.create_service(SetBool, "~/enable", self._on_enable)
-        self._last_sample: float | None = None
-        self._answered: tuple[int, int] | None = None  # stamp of the last sample answered
-        self._tripped = False
-        self._samples = 0
         self._timer = self.create_timer(self._period(), self._on_timer)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
     def _period(self) -> float:
-        return float(min(self.p["status_period"], self.p["watchdog_timeout"] / 2))
+        try:
+            return float(min(self.p["status_period"], self.p["watchdog_timeout"] / 2))
+        except TypeError:
+            return 0.1
 
-    def _install(self, p: dict, bank: ControllerBank) -> None:
+    def _install(self, p: dict, bank: ControllerBank, machine: Machine, verdict: str) -> None:
         self.p, self.bank, self.error = dict(p), bank, ""
         self._names = bank.names
         self._msg = JointState(name=bank.names)
-        self._y = np.zeros(bank.n_axes)
+        self.gate = SampleGate(bank.names, bank.dt)
+        self._verdict = verdict
+        nb = len(machine.magnetic_bearings)
+        self._bearings = [b.name for b in machine.magnetic_bearings]
+        self._clearance = np.array([b.clearance if b.clearance is not None else np.inf
+                                    for b in machine.magnetic_bearings])
+        self._bound = runaway_bounds(machine)
+        self._limit = np.repeat([b.actuator.max_current or np.inf
+                                 for b in machine.magnetic_bearings], 2)
+        self._peak = np.zeros(nb)  # max |y| per bearing since the last status [m]
+        self._saturated = 0  # samples with a current at the limit since the last status
+        self._saturated_total = 0
+        self._mismatch_seen = 0
+        self._answered_stamp: int | None = None
         self.get_logger().info(f"axes {bank.names}, dt {bank.dt} s, {bank.method}, "
-                               f"gain_scale {bank.gain_scale}, enabled {bank.enabled}")
+                               f"gain_scale {bank.gain_scale}, enabled {bank.enabled}; "
+                               f"{verdict}")
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         new = dict(self.p)
@@ -125,7 +176,7 @@ class ControllerNode(Node):
                 self.bank.enable(new["enabled"])
                 self.p = new
             else:
-                self._install(new, build_bank(new))
+                self._install(new, *build_bank(new))
         except ValueError as exc:
             self.get_logger().warn(f"parameters refused: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
@@ -133,27 +184,33 @@ class ControllerNode(Node):
 
     def _on_sample(self, msg: JointState) -> None:
         bank = self.bank
-        if bank is None or len(msg.position) != bank.n_axes:
+        if bank is None:
             return
+        st = msg.header.stamp
+        fate = self.gate.check(stamp_ns(st.sec, st.nanosec), msg.name, msg.position)
+        if fate == "repeat":  # a repeated sample (lockstep start, a waiting model): same answer
+            if self._answered_stamp is not None:
+                self._pub.publish(self._msg)
+            self._last_sample = time.monotonic()
+            return
+        if fate != "new":
+            return  # refused (counted by reason): answered with nothing
         self._last_sample = time.monotonic()
         self._tripped = False
-        stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-        if stamp == self._answered:  # a repeated sample (lockstep start): same answer again
-            self._pub.publish(self._msg)
+        y = self.gate.y
+        r = np.hypot(y[0::2], y[1::2])
+        np.maximum(self._peak, r, out=self._peak)
+        u = bank.step(y)
+        if not np.isfinite(u).all():  # cannot happen with finite laws; never send it
+            self.gate.rejected["non_finite"] += 1
             return
-        self._samples += 1
-        if list(msg.name) in ([], self._names):
-            self._y[:] = msg.position
-        else:
-            order = {n: i for i, n in enumerate(msg.name)}
-            if set(order) != set(self._names):
-                return
-            self._y[:] = [msg.position[order[n]] for n in self._names]
-        u = bank.step(self._y)
+        if (np.abs(u) >= self._limit).any():
+            self._saturated += 1
+            self._saturated_total += 1
         out = self._msg
         out.header = msg.header
         out.effort = u.tolist()
-        self._answered = stamp
+        self._answered_stamp = self.gate.last
         self._pub.publish(out)
 
     def _on_enable(self, request, response):
@@ -171,6 +228,7 @@ class ControllerNode(Node):
         if self.bank is not None and self._last_sample is not None and not self._tripped \
                 and watchdog_expired(self._last_sample, now, self.p["watchdog_timeout"]):
             self._tripped = True
+            self.gate.forget()  # a new model may start from stamp 0
             out = self._msg
             out.effort = self.bank.zero().tolist()
             self._pub.publish(out)
@@ -178,24 +236,72 @@ class ControllerNode(Node):
                 f"watchdog: no sensor data for {self.p['watchdog_timeout']} s, zero current")
         self._publish_status()
 
+    def _problems(self) -> list[tuple[int, str]]:
+        """(level, sentence) of everything wrong with the signals seen since the last
+        status, worst first."""
+        E, W = DiagnosticStatus.ERROR, DiagnosticStatus.WARN
+        out = []
+        if self._tripped:
+            out.append((E, f"watchdog: no sensor data for {self.p['watchdog_timeout']} s, "
+                           "zero current"))
+        for name, r, c, bd in zip(self._bearings, self._peak, self._clearance, self._bound,
+                                  strict=True):
+            if r > c:
+                out.append((E, f"bearing {name} beyond its clearance: |y| {r:.3g} m > "
+                               f"{c:.3g} m"))
+            elif r > bd:
+                out.append((E, f"bearing {name}: |y| {r:.3g} m beyond the runaway bound "
+                               f"{bd:.3g} m (no clearance given)"))
+        g = self.gate
+        if g.dt_mismatch > self._mismatch_seen:
+            out.append((E, f"dt mismatch: samples spaced {g.mismatch_ns * 1e-9:.6g} s, this "
+                           f"controller runs at dt {self.bank.dt:.6g} s ({g.dt_mismatch} "
+                           "spacings differ)"))
+        self._mismatch_seen = g.dt_mismatch
+        for topic in ("/amb/sensors", "/amb/currents"):
+            infos = self.get_publishers_info_by_topic(topic)
+            if len(infos) > 1:
+                who = ", ".join(sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                                       for i in infos))
+                out.append((E, f"{len(infos)} publishers on {topic} ({who})"))
+        if g.rejected_total:
+            rej = ", ".join(f"{k} {v}" for k, v in g.rejected.items() if v)
+            out.append((W, f"rejected {g.rejected_total} samples ({rej}), answered nothing"))
+        if self._saturated:
+            out.append((W, f"saturated: current at the limit in {self._saturated} samples"))
+        if not self.bank.enabled:
+            out.append((W, "disabled: zero control current"))
+        return sorted(out, key=lambda e: -e[0])
+
     def _publish_status(self) -> None:
         st = DiagnosticStatus(name="amb_controller", hardware_id="amb_controller")
         if self.bank is None:
             st.level, st.message = DiagnosticStatus.ERROR, f"not running: {self.error}"
-        elif self._tripped:
-            st.level = DiagnosticStatus.ERROR
-            st.message = (f"watchdog: no sensor data for {self.p['watchdog_timeout']} s, "
-                          "zero current")
-        elif not self.bank.enabled:
-            st.level, st.message = DiagnosticStatus.WARN, "disabled: zero control current"
-        elif self._last_sample is None:
-            st.level, st.message = DiagnosticStatus.OK, "waiting for sensor data"
+            st.values = [KeyValue(key="state", value="refused")]
         else:
-            st.level, st.message = DiagnosticStatus.OK, "levitating"
-        if self.bank is not None:
+            problems = self._problems()
+            if problems:
+                st.level = problems[0][0]
+                st.message = "; ".join(text for _, text in problems)
+            elif self._last_sample is None:
+                st.level, st.message = DiagnosticStatus.OK, "waiting for sensor data"
+            else:
+                st.level, st.message = DiagnosticStatus.OK, "levitating"
+            g = self.gate
             st.values = [KeyValue(key=k, value=str(v)) for k, v in (
+                ("state", "watchdog" if self._tripped else "running"
+                 if self._last_sample is not None else "waiting"),
                 ("enabled", self.bank.enabled), ("gain_scale", self.bank.gain_scale),
-                ("samples", self._samples), ("tripped", self._tripped))]
+                ("samples", g.samples), ("repeats", g.repeats), ("tripped", self._tripped),
+                ("rejected", g.rejected_total),
+                *((f"rejected_{k}", v) for k, v in g.rejected.items()),
+                ("dt", self.bank.dt), ("dt_mismatch", g.dt_mismatch),
+                ("saturated_samples", self._saturated_total),
+                *((f"peak_{n}_m", float(r)) for n, r in zip(self._bearings, self._peak,
+                                                             strict=True)),
+                ("loop", self._verdict))]
+            self._peak[:] = 0.0
+            self._saturated = 0
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(arr)

@@ -271,6 +271,13 @@ class ModelSettings(_Section):
     n_modes: StrictInt | None = Field(default=None, ge=1)
 
 
+class TwinSettings(_Section):
+    """How the twin runs this machine: ``dt`` [s] is the sample period the model and
+    controller nodes use when their own ``dt`` parameter is 0 (None = not given)."""
+
+    dt: float | None = Field(default=None, gt=0)  # s
+
+
 class Machine(_Section):
     """A validated machine description (API.md).
 
@@ -287,6 +294,7 @@ class Machine(_Section):
     static_loads: list[StaticLoad] = []
     gravity: StrictBool = False
     model: ModelSettings = ModelSettings()
+    twin: TwinSettings = TwinSettings()
 
     @model_validator(mode="after")
     def _references(self) -> Machine:

@@ -6,16 +6,20 @@ Topics: publishes ``/amb/sensors`` (JointState, position = measured displacement
 ``/amb/currents`` (JointState, effort = control current [A], stamp = sample answered)
 and ``/amb/speed_command`` (Float64, rad/s). Service ``~/reset`` (std_srvs/Trigger).
 
-lockstep: publish sample k (stamp k dt, and /clock), spin until the currents stamped k
-arrive (others are ignored and counted late), step, publish k+1: never sleeps. If the
-answer does not come within ``current_timeout`` [s, wall] the sample is counted missing
-and the step is taken with zero control current; while the controller stays silent the
-model then waits at most ``dt`` per sample (it runs on at about real time) until
-answers come back. Stamps keep counting through ``~/reset`` (the physics restarts).
+Also subscribes ``/amb/recorder_ack`` (std_msgs/Header: frame_id = recorder name,
+stamp = its newest stored sample; reliable, depth 100).
 
-realtime: a wall timer at ``dt`` steps with the latest currents (zero-order hold);
-currents not answering the previous sample are counted late, none for
-``current_timeout`` gives zero current and counts missing.
+The protocol (handshake, lockstep waiting, ``on_missing_current``, validation of every
+currents message, recorder flow control, realtime zero-order hold, every count) is
+:class:`amb_model.lockstep.ModelProtocol`; this node forwards messages and the clock to
+it and does what it answers. Stamps keep counting through ``~/reset`` (the physics
+restarts, the handshake is done again).
+
+Fault: a non-finite or runaway state (:attr:`amb_model.twin.Twin.fault`) stops the
+publishing of samples (no made-up state goes out); /diagnostics keeps reporting the
+fault as ERROR until ``~/reset``. At start the sampled loop of the machine's own
+controller at this dt and input delay is checked (``amb_analysis.startup_check``);
+an unstable verdict is a WARN (another controller may be connected).
 """
 
 from __future__ import annotations
@@ -33,9 +37,10 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Header
 from std_srvs.srv import Trigger
 
+from .lockstep import POLICIES, ModelProtocol, stamp_ns
 from .machine import Machine
 from .node_main import run_node
 from .twin import ACTUATOR_LAWS, Twin
@@ -46,7 +51,7 @@ MODES = ("lockstep", "realtime")
 PARAMETERS = {
     "machine": ("", "machine description file (YAML, API.md)"),
     "mode": ("lockstep", "lockstep (the model is the clock) or realtime (wall timer)"),
-    "dt": (1e-4, "sample period [s]"),
+    "dt": (0.0, "sample period [s]; 0 = the machine file's twin.dt"),
     "initial_offset": ([0.0, 0.0], "rigid start offset of the whole rotor [x, y] in m"),
     "speed": (0.0, "spin speed target [rad/s]; the run starts from initial_speed"),
     "initial_speed": (0.0, "spin speed at the start and after ~/reset [rad/s]"),
@@ -57,6 +62,11 @@ PARAMETERS = {
     "sensor_noise": (0.0, "measurement noise [m rms] per axis"),
     "noise_seed": (0, "seed of the sensor noise generator"),
     "current_timeout": (0.2, "wall time to wait for the answer to a sample [s]"),
+    "on_missing_current": ("wait", "no answer within current_timeout: wait (lockstep: never "
+                           "step without it), zero or hold (step on, counted)"),
+    "recorders": (0, "lockstep: wait for this many recorders' acks on /amb/recorder_ack"),
+    "recorder_window": (1000, "lockstep: samples a recorder may lag behind before the model "
+                        "waits"),
     "min_subscribers": (1, "lockstep starts once /amb/sensors has this many subscribers"),
     "max_steps": (0, "stop stepping after this many samples (0 = run on)"),
     "status_period": (0.1, "wall period of /diagnostics and /amb/speed [s]"),
@@ -69,6 +79,32 @@ def _stamp(ns: int, out: Time) -> Time:
     return out
 
 
+def sample_period(dt: float, machine: Machine, path: str) -> float:
+    """The node's ``dt`` [s], or the machine file's ``twin.dt`` when it is 0."""
+    if dt:
+        return float(dt)
+    if machine.twin.dt is None:
+        raise ValueError(f"dt: 0 means the machine file's twin.dt, which {path} does not "
+                         "give; set dt [s] or add twin: {dt: ...} to the machine file")
+    return float(machine.twin.dt)
+
+
+def startup_verdict(machine: Machine, dt: float, delay_steps: int, speeds: list[float],
+                    search: bool = True) -> tuple[bool, str]:
+    """(stable at every speed, sentence) of the machine's own sampled loop at ``dt`` [s]
+    (amb_analysis, imported here only: that package depends on this one)."""
+    from amb_analysis.startup_check import loop_verdict
+
+    sentences, stable = [], True
+    for w in dict.fromkeys(speeds):
+        v = loop_verdict(machine, dt, delay_steps, speed=w, search=False)
+        if not v.stable and search:
+            v = loop_verdict(machine, dt, delay_steps, speed=w, search=True)
+        stable &= v.stable
+        sentences.append(v.sentence())
+    return stable, "; ".join(sentences)
+
+
 def build_twin(p: dict) -> tuple[Machine, Twin]:
     """Validate the parameters and build the twin; ValueError names the bad parameter."""
     if p["mode"] not in MODES:
@@ -76,15 +112,25 @@ def build_twin(p: dict) -> tuple[Machine, Twin]:
     if p["actuator_law"] not in ACTUATOR_LAWS:
         raise ValueError(
             f"actuator_law: expected one of {ACTUATOR_LAWS}, got {p['actuator_law']!r}")
-    for key in ("dt", "current_timeout", "status_period"):
+    if p["on_missing_current"] not in POLICIES:
+        raise ValueError(f"on_missing_current: expected one of {POLICIES}, got "
+                         f"{p['on_missing_current']!r}")
+    for key in ("current_timeout", "status_period"):
         v = p[key]
         if (isinstance(v, bool) or not isinstance(v, (int, float))
                 or not (math.isfinite(v) and v > 0)):
             raise ValueError(f"{key}: must be a number > 0 [s], got {v!r}")
-    for key in ("input_delay_steps", "min_subscribers", "max_steps", "noise_seed"):
+    v = p["dt"]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= 0):
+        raise ValueError(f"dt: must be a number > 0 [s] (0 = the machine file's twin.dt), "
+                         f"got {v!r}")
+    for key in ("input_delay_steps", "min_subscribers", "max_steps", "noise_seed", "recorders",
+                "recorder_window"):
         v = p[key]
         if isinstance(v, bool) or not isinstance(v, int) or v < 0:
             raise ValueError(f"{key}: must be an integer >= 0, got {v!r}")
+    if p["recorder_window"] < 1:
+        raise ValueError(f"recorder_window: must be an integer >= 1, got {p['recorder_window']}")
     off = list(p["initial_offset"]) if not isinstance(p["initial_offset"], (int, float)) \
         else [p["initial_offset"], 0.0]
     if len(off) != 2 or not all(math.isfinite(float(v)) for v in off):
@@ -92,13 +138,14 @@ def build_twin(p: dict) -> tuple[Machine, Twin]:
     if not p["machine"]:
         raise ValueError("machine: no machine file given (parameter 'machine')")
     machine = Machine.from_yaml(p["machine"])  # MachineError is a ValueError
+    dt = sample_period(p["dt"], machine, p["machine"])
     nums = {}
     for key in ("speed", "initial_speed", "acceleration", "sensor_noise", "speed_resolution"):
         v = p[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise ValueError(f"{key}: must be a number, got {v!r}")
         nums[key] = float(v)
-    twin = Twin(machine, float(p["dt"]), speed=nums["initial_speed"], target_speed=nums["speed"],
+    twin = Twin(machine, dt, speed=nums["initial_speed"], target_speed=nums["speed"],
                 acceleration=nums["acceleration"], actuator_law=p["actuator_law"],
                 input_delay_steps=p["input_delay_steps"], sensor_noise=nums["sensor_noise"],
                 seed=p["noise_seed"], initial_offset=complex(float(off[0]), float(off[1])),
@@ -114,8 +161,11 @@ class ModelNode(Node):
                 description=text, dynamic_typing=True))
         self.p = {name: self.get_parameter(name).value for name in PARAMETERS}
         self.twin: Twin | None = None
+        self.proto: ModelProtocol | None = None
         self.error = ""
-        # deep enough that a slow recorder of a lockstep run loses nothing (reliable)
+        self._next_sample = 0  # stamps keep counting through reconfiguration
+        # deep enough that a slow recorder of a lockstep run loses nothing (reliable); the
+        # recorder window (recorder_window) must stay below it
         qos = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
         self._pub = self.create_publisher(JointState, "/amb/sensors", qos)
         self._clock_pub = self.create_publisher(Clock, "/clock", 10)
@@ -123,9 +173,12 @@ class ModelNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._currents_sub = self.create_subscription(JointState, "/amb/currents",
                                                       self._on_currents, qos)
+        self.create_subscription(Header, "/amb/recorder_ack", self._on_ack,
+                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(Float64, "/amb/speed_command", self._on_speed_command, 10)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self._timer = None
+        self._speed_rejected = 0
         self._t_status = time.monotonic()
         self._configure(self.p)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -136,45 +189,45 @@ class ModelNode(Node):
         try:
             machine, twin = build_twin(p)
         except ValueError as exc:
-            self.twin, self.error = None, str(exc)
+            self.twin, self.proto, self.error = None, None, str(exc)
             self.get_logger().error(f"refused: {exc}; idle until a valid configuration is set")
             return
         self._install(p, machine, twin)
 
     def _install(self, p: dict, machine: Machine, twin: Twin) -> None:
+        if self.proto is not None:
+            self._next_sample = self.proto.k + (1 if self.proto.out else 0)
         self.p, self.machine, self.twin, self.error = dict(p), machine, twin, ""
         names = twin.names
         self._names = names
-        self._n = len(names)
         self._msg = JointState(name=names)
         self._clock_msg = Clock()
-        self._u = np.zeros(self._n)  # answer to the current sample
-        self._zero = np.zeros(self._n)
-        self._dt_ns = round(float(p["dt"]) * 1e9)
-        self._sample = getattr(self, "_sample", 0)  # stamps keep counting
-        self._expect = (-1, -1)
-        self._got = False
-        self._last_answer = None  # wall time of the last matched/received answer
-        self._stale = False
-        self._late = self._missing = 0
-        self._steps = 0
-        self._started = False
+        self.proto = ModelProtocol(
+            names, twin.dt, mode=p["mode"], on_missing_current=p["on_missing_current"],
+            current_timeout=float(p["current_timeout"]), recorders=p["recorders"],
+            recorder_window=p["recorder_window"],
+            republish_period=min(0.1, float(p["current_timeout"])), max_steps=p["max_steps"],
+            first_sample=self._next_sample)
         self._t_status = time.monotonic()
         self._steps_at_status = 0
+        self._fault_logged = False
         if self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = None
         if p["mode"] == "realtime":
-            self._timer = self.create_timer(float(p["dt"]), self._realtime_tick)
-        self.create_timer_status()
+            self._timer = self.create_timer(twin.dt, self._realtime_tick)
         self.get_logger().info(
-            f"machine {machine.name!r}, {p['mode']}, dt {p['dt']} s, axes {names}, "
-            f"{p['actuator_law']} actuator, delay {p['input_delay_steps']}")
-
-    def create_timer_status(self) -> None:
-        if getattr(self, "_status_timer", None) is None and self.p["mode"] == "realtime":
-            self._status_timer = self.create_timer(float(self.p["status_period"]),
-                                                   self._publish_status)
+            f"machine {machine.name!r}, {p['mode']}, dt {twin.dt} s, axes {names}, "
+            f"{p['actuator_law']} actuator, delay {p['input_delay_steps']}, on missing "
+            f"current: {p['on_missing_current']}, recorders {p['recorders']}")
+        try:
+            self._stable, self._verdict = startup_verdict(
+                machine, twin.dt, twin.delay, [twin.speed, twin.target_speed])
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            self._stable, self._verdict = False, f"sampled loop not checked: {exc}"
+        log = self.get_logger().info if self._stable else self.get_logger().warn
+        log(("" if self._stable else "the machine's own controller would diverge: ")
+            + self._verdict)
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         new = dict(self.p)
@@ -199,155 +252,119 @@ class ModelNode(Node):
     # ------------------------------------------------------------------ callbacks
 
     def _on_currents(self, msg: JointState) -> None:
-        st = msg.header.stamp
-        if (st.sec, st.nanosec) != self._expect:
-            if self.p["mode"] == "realtime":  # zero-order hold; counted late at the tick
-                self._take(msg)
-            else:  # lockstep: a controller is answering again, wait for it from now on
-                self._late += 1
-                self._heard = True
-            return
-        self._take(msg)
-        self._got = True
+        if self.proto is not None:
+            st = msg.header.stamp
+            self.proto.on_currents(stamp_ns(st.sec, st.nanosec), msg.name, msg.effort)
 
-    def _take(self, msg: JointState) -> None:
-        if len(msg.effort) != self._n:
-            return
-        if list(msg.name) not in ([], self._names):
-            order = {n: i for i, n in enumerate(msg.name)}
-            if set(order) != set(self._names):
-                return
-            self._u[:] = [msg.effort[order[n]] for n in self._names]
-        else:
-            self._u[:] = msg.effort
-        self._last_answer = time.monotonic()
+    def _on_ack(self, msg: Header) -> None:
+        if self.proto is not None:
+            self.proto.on_ack(msg.frame_id, stamp_ns(msg.stamp.sec, msg.stamp.nanosec))
 
     def _on_speed_command(self, msg: Float64) -> None:
         if self.twin is not None and math.isfinite(msg.data):
             self.twin.set_target_speed(msg.data)
+        else:
+            self._speed_rejected += 1
 
     def _on_reset(self, request, response):
         if self.twin is None:
             response.success, response.message = False, f"not configured: {self.error}"
             return response
+        was = self.proto.fault_text
         self.twin.reset()
-        self._steps = 0
-        self._late = self._missing = 0
-        response.success, response.message = True, f"reset at sample {self._sample}"
+        self.proto.k += 1 if self.proto.out else 0  # a new state never reuses a stamp
+        self.proto.reset_counts()
+        self._fault_logged = False
+        response.success = True
+        response.message = f"reset at sample {self.proto.k}" + (
+            f" (cleared fault: {was})" if was else "")
+        self.get_logger().info(response.message)
         return response
 
     # ------------------------------------------------------------------ stepping
 
-    def _publish_sample(self) -> None:
+    def _publish_sample(self) -> bool:
+        """Publish sample k of the protocol; False (and a fault) if it is not finite."""
         y = self.twin.measure()
-        ns = self._sample * self._dt_ns
+        if not np.isfinite(y).all():
+            self._fault(f"non-finite measurement at sample {self.proto.k}")
+            return False
+        ns = self.proto.stamp
         msg = self._msg
         _stamp(ns, msg.header.stamp)
         msg.position = y.tolist()
-        self._expect = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-        self._got = False
         self._pub.publish(msg)
         if self.p["mode"] == "lockstep":
             _stamp(ns, self._clock_msg.clock)
             self._clock_pub.publish(self._clock_msg)
+        return True
 
-    def _advance(self, u: np.ndarray) -> None:
+    def _step(self, u: np.ndarray) -> None:
         self.twin.step(u)
-        self._sample += 1
-        self._steps += 1
+        if self.twin.fault:
+            self._fault(self.twin.fault)
 
-    def _done(self) -> bool:
-        return self.p["max_steps"] > 0 and self._steps >= self.p["max_steps"]
-
-    def lockstep_step(self, executor) -> None:
-        """One lockstep sample: publish k, wait for its answer, step."""
-        twin = self.twin
-        self._heard = False
-        self._publish_sample()
-        wait = min(self.p["current_timeout"], self.p["dt"]) if self._stale else \
-            self.p["current_timeout"]
-        deadline = time.monotonic() + wait
-        while not self._got:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                break
-            executor.spin_once(timeout_sec=remaining)
-            if self.twin is not twin:  # reconfigured meanwhile
-                return
-        if self._got:
-            self._stale = False
-            self._advance(self._u)
-        else:
-            self._missing += 1
-            self._stale = not self._heard  # silent: pace at dt until it answers again
-            self._advance(self._zero)
-        now = time.monotonic()
-        if now - self._t_status >= self.p["status_period"]:
-            self._publish_status()
+    def _fault(self, text: str) -> None:
+        if not self._stable:
+            text += f" ({self._verdict})"
+        self.proto.set_fault(text)
+        if not self._fault_logged:
+            self._fault_logged = True
+            self.get_logger().error(f"FAULT: {text}; publishing stopped until ~/reset")
 
     def _lockstep_ready(self) -> bool:
         return (self._pub.get_subscription_count() >= self.p["min_subscribers"]
                 and self._currents_sub.get_publisher_count() > 0)
 
-    def _handshake(self, executor, wait: float = 0.1) -> bool:
-        """Start of lockstep: (re)publish the first sample until it is answered.
-
-        Discovery is not symmetric: our reader may match the controller's writer before
-        that writer matches our reader, and a volatile answer sent before then is lost.
-        The controller answers a repeated stamp again without stepping its law, so the
-        repeats leave the loop exactly as if the first sample had been sent once.
-        """
-        self._publish_sample()
-        deadline = time.monotonic() + wait
-        while not self._got and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=max(deadline - time.monotonic(), 0.0))
-        if not self._got:
-            return False
-        self._stale = False
-        self._advance(self._u)
-        return True
-
     def run(self, executor) -> None:
-        """The node's loop: lockstep stepping or spinning for the realtime timer."""
+        """The node's loop: lockstep as the protocol says, or spinning for the realtime
+        timer; /diagnostics at status_period in every state."""
         while rclpy.ok():
-            twin, p = self.twin, self.p
-            if twin is None or p["mode"] != "lockstep" or self._done():
+            self._maybe_status()
+            proto = self.proto
+            if proto is None or self.p["mode"] != "lockstep":
                 executor.spin_once(timeout_sec=0.05)
-                if twin is None or p["mode"] == "lockstep":
-                    self._maybe_status()
                 continue
-            if not self._started:
-                if not self._lockstep_ready():
-                    executor.spin_once(timeout_sec=0.01)
-                    self._maybe_status()
-                    continue
-                self._started = self._handshake(executor)
-                continue
-            self.lockstep_step(executor)
+            action, wait = proto.next_action(self._lockstep_ready())
+            if action == "step":
+                self._step(proto.take())
+            elif action in ("publish", "republish"):
+                if not self._publish_sample() and action == "publish":
+                    proto.out = False
+            else:
+                executor.spin_once(timeout_sec=min(wait, float(self.p["status_period"])))
 
     def _maybe_status(self) -> None:
         period = self.p["status_period"] if self.twin is not None else 0.5
+        if not isinstance(period, (int, float)) or not period > 0:
+            period = 0.5
         if time.monotonic() - self._t_status >= period:
             self._publish_status()
 
     def _realtime_tick(self) -> None:
-        if self.twin is None or self._done():
+        proto = self.proto
+        if self.twin is None or proto.state == "fault" or proto.done:
             return
-        now = time.monotonic()
-        if self._expect != (-1, -1):  # a sample is out: step over it
-            if self._last_answer is None or now - self._last_answer > self.p["current_timeout"]:
-                self._missing += 1
-                self._stale = True
-                u = self._zero
-            else:
-                if not self._got:
-                    self._late += 1
-                self._stale = False
-                u = self._u
-            self._advance(u)
-        self._publish_sample()
+        if proto.out:  # a sample is out: step over it
+            self._step(proto.realtime_take())
+            if proto.state == "fault":
+                return
+        if self._publish_sample():
+            proto.realtime_sent()
 
     # ------------------------------------------------------------------ status
+
+    def _publishers(self) -> tuple[str, list[str]]:
+        """"" or the ERROR sentence when /amb/sensors or /amb/currents has more than one
+        publisher (a second model or controller on this domain)."""
+        problems = []
+        for topic in ("/amb/sensors", "/amb/currents"):
+            infos = self.get_publishers_info_by_topic(topic)
+            if len(infos) > 1:
+                who = ", ".join(sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                                       for i in infos))
+                problems.append(f"{len(infos)} publishers on {topic} ({who})")
+        return "; ".join(problems), problems
 
     def _publish_status(self) -> None:
         now = time.monotonic()
@@ -356,33 +373,47 @@ class ModelNode(Node):
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         if self.twin is None:
-            arr.status = [DiagnosticStatus(level=DiagnosticStatus.ERROR, name="amb_model: twin",
-                                           message=f"not running: {self.error}",
-                                           hardware_id="amb_model")]
+            arr.status = [DiagnosticStatus(
+                level=DiagnosticStatus.ERROR, name="amb_model: twin",
+                message=f"not running: {self.error}", hardware_id="amb_model",
+                values=[KeyValue(key="state", value="idle"), KeyValue(key="fault", value="")])]
             self._diag_pub.publish(arr)
             return
         rep = self.twin.report()
         hw = self.machine.name
         out = []
         for b in rep["bearings"]:
-            level = (DiagnosticStatus.ERROR if b["touchdown"] or b["zone"] == "D" else
-                     DiagnosticStatus.WARN if b["zone"] == "C" else DiagnosticStatus.OK)
-            text = (f"touchdown, clearance use {b['clearance_use']:.2f}" if b["touchdown"] else
-                    f"zone {b['zone']}, clearance use {b['clearance_use']:.3f}")
+            if "zone" in b:
+                level = (DiagnosticStatus.ERROR if b["touchdown"] or b["zone"] == "D" else
+                         DiagnosticStatus.WARN if b["zone"] == "C" else DiagnosticStatus.OK)
+                text = (f"touchdown, clearance use {b['clearance_use']:.2f}" if b["touchdown"]
+                        else f"zone {b['zone']}, clearance use {b['clearance_use']:.3f}")
+            else:
+                level = DiagnosticStatus.OK
+                text = (f"no clearance given; peak displacement {b['displacement_m']:.3g} m, "
+                        f"runaway bound {b['runaway_bound_m']:.3g} m")
+            if self.proto.state == "fault":
+                level = DiagnosticStatus.ERROR
+                text = f"fault (last finite state: {text})"
             out.append(DiagnosticStatus(level=level, name=f"amb_model: bearing {b['bearing']}",
                                         message=text, hardware_id=hw,
                                         values=[KeyValue(key=k, value=str(v))
                                                 for k, v in b.items()]))
-        steps = self._steps - self._steps_at_status
-        self._steps_at_status = self._steps
-        level = (DiagnosticStatus.ERROR if self._stale else
-                 DiagnosticStatus.WARN if self._late or self._missing else DiagnosticStatus.OK)
-        text = ("stale: no currents from the controller" if self._stale else
-                f"late {self._late}, missing {self._missing}")
-        values = {"late": self._late, "missing": self._missing, "stale": self._stale,
-                  "sample": self._sample, "steps": self._steps, "t": rep["t"],
-                  "speed": rep["speed"], "steps_per_s": steps / span, "mode": self.p["mode"]}
-        out.append(DiagnosticStatus(level=level, name="amb_model: currents", message=text,
+        proto = self.proto
+        steps = proto.steps - self._steps_at_status
+        self._steps_at_status = proto.steps
+        level, text = proto.status()
+        extra, _ = self._publishers()
+        if extra:
+            level, text = DiagnosticStatus.ERROR, f"{extra}; {text}"
+        if not self._stable:
+            level = max(level, DiagnosticStatus.WARN)
+            text += f"; {self._verdict}"
+        values = {**proto.values(), "t": rep["t"], "speed": rep["speed"],
+                  "steps_per_s": steps / span, "mode": self.p["mode"], "dt": self.twin.dt,
+                  "speed_command_rejected": self._speed_rejected,
+                  "loop_stable": self._stable, "loop": self._verdict, "publishers": extra}
+        out.append(DiagnosticStatus(level=level, name="amb_model: twin", message=text,
                                     hardware_id=hw,
                                     values=[KeyValue(key=k, value=str(v))
                                             for k, v in values.items()]))
@@ -391,7 +422,16 @@ class ModelNode(Node):
         self._speed_pub.publish(Float64(data=float(rep["speed"])))
 
     def summary(self) -> str:
-        return json.dumps({"late": self._late, "missing": self._missing, "steps": self._steps})
+        """The run's counts as JSON (printed at stop)."""
+        if self.proto is None:
+            return json.dumps({"state": "idle", "error": self.error})
+        v = self.proto.values()
+        keys = ("state", "late", "missing", "rejected", "wrong_stamp", "unanswered_steps",
+                "repeats", "sample", "steps", "fault")
+        return json.dumps({k: v[k] for k in keys} | {"rejected_by_reason": self.proto.rejected})
+
+    def close(self) -> None:
+        print(f"amb_model summary: {self.summary()}", flush=True)
 
 
 def main(args=None) -> None:

@@ -15,14 +15,24 @@ difference between the force of eq. 6 and the linearised force ``-ki i + ks x`` 
 at sample k, held over the sample as a nodal force at the actuator node. A nodal force
 ``F`` at the actuator acts exactly like the current ``-F/ki`` (the bearing's input
 column is ``-ki`` at that node), so it enters through the same exact ZOH input.
-In that law the amplifier limit ``max_current`` also clips the coil current.
+In either law the amplifier limit ``max_current`` (when the machine file gives one)
+clips the held coil current, whatever the controller sent.
 
 Touchdown: the auxiliary bearing of each magnetic bearing is taken at its actuator node
 with the radial ``clearance`` of the machine file. Beyond it a stiff spring-damper
 (``aux_stiffness``, default 20 ks; ``aux_damping``, default for a damping ratio of 0.3
 on the rotor mass per bearing; radial, no friction) pushes the rotor back, as a force held
 over the sample like the actuator correction. Inside the clearance the twin is exactly the
-linear sampled loop.
+linear sampled loop. The contact force is limited to what the spring gives at
+``AUX_MAX_PENETRATION`` of the clearance (and the damper to as much again), so it stays
+finite at any penetration: it holds the rotor near the clearance against any drive
+below that force.
+
+Fault: a state that is not finite, or a rotor displacement at an actuator beyond the
+runaway bound (``RUNAWAY_FACTOR`` x its clearance; without a clearance
+``RUNAWAY_GAP_SHARE`` x the actuator air gap ``c`` when the file gives it, else
+``RUNAWAY_ABSOLUTE``), sets :attr:`Twin.fault` (a sentence naming what happened);
+the twin then refuses to step until :meth:`Twin.reset`.
 """
 
 from __future__ import annotations
@@ -38,11 +48,17 @@ from .machine import Machine
 from .sampled import SampledPlant
 
 __all__ = [
-    "ZONE_LIMITS", "ACTUATOR_LAWS", "Twin", "BearingWatch", "clearance_zone", "rigid_offset_state",
-    "speed_profile", "controller_settings",
+    "ZONE_LIMITS", "ACTUATOR_LAWS", "AUX_MAX_PENETRATION", "RUNAWAY_FACTOR",
+    "RUNAWAY_GAP_SHARE", "RUNAWAY_ABSOLUTE", "runaway_bounds", "Twin", "BearingWatch",
+    "clearance_zone", "rigid_offset_state", "speed_profile", "controller_settings",
 ]
 
 ACTUATOR_LAWS = ("linear", "nonlinear")
+
+AUX_MAX_PENETRATION = 0.5  # of the clearance: the auxiliary spring force saturates there
+RUNAWAY_FACTOR = 2.0  # displacement / clearance beyond which the state is a runaway
+RUNAWAY_GAP_SHARE = 0.5  # no clearance: runaway beyond this share of the air gap c [-]
+RUNAWAY_ABSOLUTE = 1e-2  # no clearance and no air gap given: runaway bound [m]
 
 # Zones of the rotor displacement at a bearing as a fraction of its auxiliary-bearing
 # clearance, in the style of ISO 14839-2 (which grades displacement against the minimum
@@ -90,14 +106,32 @@ def rigid_offset_state(plant: SampledPlant, offset: complex) -> np.ndarray:
     return x
 
 
+def runaway_bounds(machine: Machine) -> np.ndarray:
+    """Per bearing, the rotor displacement at the actuator [m] beyond which the state is
+    a runaway: ``RUNAWAY_FACTOR`` x the clearance; without a clearance
+    ``RUNAWAY_GAP_SHARE`` x the actuator air gap ``c`` if given, else
+    ``RUNAWAY_ABSOLUTE``."""
+    out = []
+    for b in machine.magnetic_bearings:
+        if b.clearance is not None:
+            out.append(RUNAWAY_FACTOR * b.clearance)
+        elif b.actuator.c is not None:
+            out.append(RUNAWAY_GAP_SHARE * b.actuator.c)
+        else:
+            out.append(RUNAWAY_ABSOLUTE)
+    return np.array(out, dtype=float)
+
+
 @dataclass
 class BearingWatch:
     """Clearance use and touchdown of each bearing since the last report; the number of
-    samples in contact is counted until reset."""
+    samples in contact is counted until reset; the runaway check of every sample."""
 
     names: tuple[str, ...]
     clearance: np.ndarray  # m, inf where the machine gives none
+    bound: np.ndarray  # m, runaway bound (runaway_bounds)
     peak: np.ndarray  # max |z| / clearance since the last report
+    peak_r: np.ndarray  # max |z| [m] since the last report
     touchdown: np.ndarray  # bool, contact since the last report
     touchdowns: np.ndarray  # int, number of samples in contact
     in_contact: bool = False  # some bearing in contact at the last update
@@ -107,31 +141,54 @@ class BearingWatch:
         nb = len(machine.magnetic_bearings)
         c = np.array([b.clearance if b.clearance is not None else np.inf
                       for b in machine.magnetic_bearings], dtype=float)
-        return cls(tuple(b.name for b in machine.magnetic_bearings), c, np.zeros(nb),
+        return cls(tuple(b.name for b in machine.magnetic_bearings), c,
+                   runaway_bounds(machine), np.zeros(nb), np.zeros(nb),
                    np.zeros(nb, dtype=bool), np.zeros(nb, dtype=int))
 
-    def update(self, z: np.ndarray) -> None:
-        """``z`` complex rotor displacement at each bearing's actuator node [m]."""
-        use = np.abs(z) / self.clearance
+    def update(self, z: np.ndarray) -> str:
+        """``z`` complex rotor displacement at each bearing's actuator node [m] (finite).
+        Returns "" or the sentence of a runaway."""
+        r = np.abs(z)
+        np.maximum(self.peak_r, r, out=self.peak_r)
+        use = r / self.clearance
         np.maximum(self.peak, use, out=self.peak)
         contact = use >= 1.0
         self.in_contact = bool(contact.any())
         if self.in_contact:
             self.touchdown |= contact
             self.touchdowns += contact
+        over = r > self.bound
+        if over.any():
+            j = int(np.argmax(over))
+            what = (f"{RUNAWAY_FACTOR:g} x its clearance {self.clearance[j]:.3g} m"
+                    if math.isfinite(self.clearance[j]) else
+                    f"the runaway bound {self.bound[j]:.3g} m (no clearance given)")
+            return f"runaway: bearing {self.names[j]} displaced {r[j]:.3g} m, beyond {what}"
+        return ""
 
     def report(self) -> list[dict]:
-        """One entry per bearing (clearance use, zone, touchdown); restarts the peak."""
-        out = [{"bearing": n, "clearance_use": float(u), "zone": clearance_zone(u),
-                "touchdown": bool(t), "touchdown_samples": int(c), "clearance_m": float(cl)}
-               for n, u, t, c, cl in zip(self.names, self.peak, self.touchdown,
-                                         self.touchdowns, self.clearance, strict=True)]
+        """One entry per bearing (clearance use, zone, touchdown); restarts the peak.
+        A bearing without clearance has no zone: its entry gives ``clearance`` "none",
+        the peak displacement and the runaway bound instead."""
+        out = []
+        for n, u, r, t, c, cl, bd in zip(self.names, self.peak, self.peak_r, self.touchdown,
+                                         self.touchdowns, self.clearance, self.bound,
+                                         strict=True):
+            e = {"bearing": n, "touchdown": bool(t), "touchdown_samples": int(c),
+                 "displacement_m": float(r), "runaway_bound_m": float(bd)}
+            if math.isfinite(cl):
+                e.update(clearance_use=float(u), zone=clearance_zone(u), clearance_m=float(cl))
+            else:
+                e["clearance"] = "none"
+            out.append(e)
         self.peak[:] = 0.0
+        self.peak_r[:] = 0.0
         self.touchdown[:] = False
         return out
 
     def reset(self) -> None:
         self.peak[:] = 0.0
+        self.peak_r[:] = 0.0
         self.touchdown[:] = False
         self.touchdowns[:] = 0
 
@@ -238,6 +295,14 @@ class Twin:
                 and np.all(c_aux >= 0)):
             raise ValueError("aux_stiffness, aux_damping: must be finite and >= 0")
         self._k_aux, self._c_aux = k_aux, c_aux
+        clear = np.array([b.clearance if b.clearance is not None else np.inf
+                          for b in bearings], dtype=float)
+        with np.errstate(invalid="ignore"):  # inf clearance: no contact ever, no limit used
+            self._f_aux_max = np.where(np.isfinite(clear),
+                                       2 * k_aux * AUX_MAX_PENETRATION * clear, 0.0)
+        limits = [b.actuator.max_current for b in bearings]
+        self._limit = (np.repeat([lim if lim is not None else np.inf for lim in limits], 2)
+                       if any(lim is not None for lim in limits) else None)
         self._C_meas = self.plant.sensed.C_voltage / self._gain[:, None]
         # every output of a state in one product: measured displacement, then actuator gap
         self._C_out = np.vstack([self._C_meas, C_gap])
@@ -263,12 +328,19 @@ class Twin:
         self.rng = np.random.default_rng(self.seed)
         self._queue = deque(np.zeros(self.n_bearings, dtype=complex) for _ in range(self.delay))
         self.watch.reset()
+        self.fault = ""
         self._outputs()
 
     def _outputs(self) -> None:
-        """Outputs of the current state (one product), and the clearance watch on them."""
+        """Outputs of the current state (one product), the clearance watch and the fault
+        check on them."""
         np.dot(self._C_out, self.plant.x, out=self._out)
-        self.watch.update(self._gap)
+        if not np.isfinite(self._out).all() or not np.isfinite(self.plant.x).all():
+            self.fault = f"non-finite state at sample {self.k} (t = {self.t:.6g} s)"
+            return
+        why = self.watch.update(self._gap)
+        if why:
+            self.fault = f"{why} at sample {self.k} (t = {self.t:.6g} s)"
 
     @property
     def t(self) -> float:
@@ -299,9 +371,18 @@ class Twin:
 
     def step(self, currents: np.ndarray) -> None:
         """Hold the control currents ``currents`` [A] per axis, computed from sample k, and
-        advance to sample k+1 (through the input delay line and the actuator law)."""
+        advance to sample k+1 (through the input delay line and the actuator law).
+        The amplifier limit clips the currents; non-finite currents are refused
+        (ValueError), and so is a step of a faulted twin (RuntimeError: reset it)."""
+        if self.fault:
+            raise RuntimeError(f"twin in fault ({self.fault}): reset it first")
         i = self._i
         np.copyto(i.view(np.float64), currents)  # axis pairs (x, y) -> x + j y per bearing
+        iv = i.view(np.float64)
+        if not np.isfinite(iv).all():
+            raise ValueError(f"currents: must be finite [A], got {list(currents)}")
+        if self._limit is not None:
+            np.clip(iv, -self._limit, self._limit, out=iv)
         if self.delay:
             self._queue.append(i.copy())
             i = self._queue.popleft()
@@ -329,7 +410,8 @@ class Twin:
         n = z / np.where(r > 0, r, 1.0)
         v = self._C_vel @ self.plant.x
         v_r = (np.conj(n) * v).real
-        f = self._k_aux * np.maximum(r - c, 0.0) + self._c_aux * v_r
+        pen = np.minimum(np.maximum(r - c, 0.0), AUX_MAX_PENETRATION * c)
+        f = np.minimum(self._k_aux * pen + self._c_aux * v_r, self._f_aux_max)
         return -np.maximum(f, 0.0) * n  # the aux bearing can push, not pull
 
     def _nonlinear_correction(self, i: np.ndarray) -> np.ndarray:
