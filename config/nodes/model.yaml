@@ -4,7 +4,7 @@
   ros__parameters:
     machine: config/machines/rig_two_bearing.yaml
     mode: lockstep            # lockstep (the model is the clock) | realtime (wall timer at dt)
-    dt: 1.0e-4                # s
+    dt: 0.0                   # s, 0 = the machine file's twin.dt (the rig: 2e-5 s)
     initial_offset: [0.0, -1.0e-4]   # m, rigid start offset [x, y]
     initial_speed: 0.0        # rad/s
     speed: 0.0                # rad/s, run-up target (live; also /amb/speed_command)
@@ -15,6 +15,9 @@
     sensor_noise: 0.0         # m rms
     noise_seed: 0
     current_timeout: 0.2      # s wall
+    on_missing_current: wait  # wait (never step without the answer) | zero | hold (counted)
+    recorders: 0              # lockstep: recorders that must ack before the run (and keep up)
+    recorder_window: 1000     # samples a recorder may lag before the model waits (< 10000)
     min_subscribers: 1
     max_steps: 0              # 0 = run on
     status_period: 0.1        # s wall

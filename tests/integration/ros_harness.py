@@ -55,17 +55,37 @@ class NodeProcess:
     """One node in its own process, parameters from a generated params file."""
 
     def __init__(self, module: str, params: dict, workdir: Path, env: dict[str, str],
-                 name: str | None = None) -> None:
+                 name: str | None = None, params_file: Path | None = None,
+                 cwd: Path | None = None, ros_args: tuple[str, ...] = ()) -> None:
+        """``params`` go to a generated file; ``params_file`` (a shipped one) instead, with
+        ``params`` then as ``-p`` overrides; ``cwd`` the working directory (workdir);
+        ``ros_args`` more ``--ros-args`` (``-r __node:=other_name``)."""
         self.module = module
         self.name = name or module.rsplit(".", 1)[-1]
         workdir.mkdir(parents=True, exist_ok=True)
-        self.params_file = workdir / f"{self.name}.params.yaml"
-        self.params_file.write_text(yaml.safe_dump({"/**": {"ros__parameters": params}}))
+        overrides = []
+        if params_file is None:
+            self.params_file = workdir / f"{self.name}.params.yaml"
+            self.params_file.write_text(yaml.safe_dump({"/**": {"ros__parameters": params}}))
+        else:
+            self.params_file = params_file
+            for k, v in params.items():
+                text = v if isinstance(v, str) else yaml.safe_dump(
+                    v, default_flow_style=True).strip().removesuffix("...").strip()
+                overrides += ["-p", f"{k}:={text}"]
         self.log_path = workdir / f"{self.name}.log"
         self._log = self.log_path.open("wb")
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", module, "--ros-args", "--params-file", str(self.params_file)],
-            stdout=self._log, stderr=subprocess.STDOUT, env=env, cwd=str(workdir))
+            [sys.executable, "-m", module, "--ros-args", "--params-file", str(self.params_file),
+             *overrides, *ros_args],
+            stdout=self._log, stderr=subprocess.STDOUT, env=env, cwd=str(cwd or workdir))
+
+    def pause(self) -> None:
+        """SIGSTOP: the process freezes (a stalled node, not a dead one)."""
+        self.proc.send_signal(signal.SIGSTOP)
+
+    def resume(self) -> None:
+        self.proc.send_signal(signal.SIGCONT)
 
     @property
     def pid(self) -> int:
@@ -75,7 +95,8 @@ class NodeProcess:
         return self.proc.poll() is None
 
     def output(self) -> str:
-        self._log.flush()
+        if not self._log.closed:
+            self._log.flush()
         return self.log_path.read_text(errors="replace")
 
     def kill(self) -> None:

@@ -38,6 +38,8 @@ from amb_model.twin import controller_settings, runaway_bounds
 from .channel import ControllerBank, watchdog_expired
 from .discrete import METHODS
 
+OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs levels, sent as bytes([level])
+
 PARAMETERS = {
     "machine": ("", "machine description file (YAML, API.md)"),
     "dt": (0.0, "loop period the laws are discretised at [s] (the model's dt); 0 = the "
@@ -239,7 +241,7 @@ class ControllerNode(Node):
     def _problems(self) -> list[tuple[int, str]]:
         """(level, sentence) of everything wrong with the signals seen since the last
         status, worst first."""
-        E, W = DiagnosticStatus.ERROR, DiagnosticStatus.WARN
+        E, W = ERROR, WARN
         out = []
         if self._tripped:
             out.append((E, f"watchdog: no sensor data for {self.p['watchdog_timeout']} s, "
@@ -276,7 +278,7 @@ class ControllerNode(Node):
     def _publish_status(self) -> None:
         st = DiagnosticStatus(name="amb_controller", hardware_id="amb_controller")
         if self.bank is None:
-            st.level, st.message = DiagnosticStatus.ERROR, f"not running: {self.error}"
+            st.level, st.message = ERROR, f"not running: {self.error}"
             st.values = [KeyValue(key="state", value="refused")]
         else:
             problems = self._problems()
@@ -284,9 +286,9 @@ class ControllerNode(Node):
                 st.level = problems[0][0]
                 st.message = "; ".join(text for _, text in problems)
             elif self._last_sample is None:
-                st.level, st.message = DiagnosticStatus.OK, "waiting for sensor data"
+                st.level, st.message = OK, "waiting for sensor data"
             else:
-                st.level, st.message = DiagnosticStatus.OK, "levitating"
+                st.level, st.message = OK, "levitating"
             g = self.gate
             st.values = [KeyValue(key=k, value=str(v)) for k, v in (
                 ("state", "watchdog" if self._tripped else "running"
@@ -302,6 +304,7 @@ class ControllerNode(Node):
                 ("loop", self._verdict))]
             self._peak[:] = 0.0
             self._saturated = 0
+        st.level = bytes([st.level])  # the message field is a byte
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(arr)

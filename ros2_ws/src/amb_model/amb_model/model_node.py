@@ -46,6 +46,7 @@ from .node_main import run_node
 from .twin import ACTUATOR_LAWS, Twin
 
 MODES = ("lockstep", "realtime")
+OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs levels, sent as bytes([level])
 
 # name: (default, description)
 PARAMETERS = {
@@ -354,7 +355,7 @@ class ModelNode(Node):
 
     # ------------------------------------------------------------------ status
 
-    def _publishers(self) -> tuple[str, list[str]]:
+    def _publisher_problems(self) -> tuple[str, list[str]]:
         """"" or the ERROR sentence when /amb/sensors or /amb/currents has more than one
         publisher (a second model or controller on this domain)."""
         problems = []
@@ -374,7 +375,7 @@ class ModelNode(Node):
         arr.header.stamp = self.get_clock().now().to_msg()
         if self.twin is None:
             arr.status = [DiagnosticStatus(
-                level=DiagnosticStatus.ERROR, name="amb_model: twin",
+                level=bytes([ERROR]), name="amb_model: twin",
                 message=f"not running: {self.error}", hardware_id="amb_model",
                 values=[KeyValue(key="state", value="idle"), KeyValue(key="fault", value="")])]
             self._diag_pub.publish(arr)
@@ -384,18 +385,18 @@ class ModelNode(Node):
         out = []
         for b in rep["bearings"]:
             if "zone" in b:
-                level = (DiagnosticStatus.ERROR if b["touchdown"] or b["zone"] == "D" else
-                         DiagnosticStatus.WARN if b["zone"] == "C" else DiagnosticStatus.OK)
+                level = (ERROR if b["touchdown"] or b["zone"] == "D" else
+                         WARN if b["zone"] == "C" else OK)
                 text = (f"touchdown, clearance use {b['clearance_use']:.2f}" if b["touchdown"]
                         else f"zone {b['zone']}, clearance use {b['clearance_use']:.3f}")
             else:
-                level = DiagnosticStatus.OK
+                level = OK
                 text = (f"no clearance given; peak displacement {b['displacement_m']:.3g} m, "
                         f"runaway bound {b['runaway_bound_m']:.3g} m")
             if self.proto.state == "fault":
-                level = DiagnosticStatus.ERROR
+                level = ERROR
                 text = f"fault (last finite state: {text})"
-            out.append(DiagnosticStatus(level=level, name=f"amb_model: bearing {b['bearing']}",
+            out.append(DiagnosticStatus(level=bytes([level]), name=f"amb_model: bearing {b['bearing']}",
                                         message=text, hardware_id=hw,
                                         values=[KeyValue(key=k, value=str(v))
                                                 for k, v in b.items()]))
@@ -403,17 +404,18 @@ class ModelNode(Node):
         steps = proto.steps - self._steps_at_status
         self._steps_at_status = proto.steps
         level, text = proto.status()
-        extra, _ = self._publishers()
+        extra, _ = self._publisher_problems()
         if extra:
-            level, text = DiagnosticStatus.ERROR, f"{extra}; {text}"
+            level, text = ERROR, f"{extra}; {text}"
         if not self._stable:
-            level = max(level, DiagnosticStatus.WARN)
+            level = max(level, WARN)
             text += f"; {self._verdict}"
         values = {**proto.values(), "t": rep["t"], "speed": rep["speed"],
                   "steps_per_s": steps / span, "mode": self.p["mode"], "dt": self.twin.dt,
                   "speed_command_rejected": self._speed_rejected,
-                  "loop_stable": self._stable, "loop": self._verdict, "publishers": extra}
-        out.append(DiagnosticStatus(level=level, name="amb_model: twin", message=text,
+                  "loop_stable": self._stable, "loop": self._verdict, "publishers": extra,
+                  "node": self.get_fully_qualified_name()}
+        out.append(DiagnosticStatus(level=bytes([level]), name="amb_model: twin", message=text,
                                     hardware_id=hw,
                                     values=[KeyValue(key=k, value=str(v))
                                             for k, v in values.items()]))

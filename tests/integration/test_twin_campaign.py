@@ -1,0 +1,287 @@
+"""Fault campaign on real processes (loopback, own domain): crashes, stalls, start order,
+a second model, hostile messages on every input topic, bad runtime parameters. Each test
+states its outcome; the bench records every twin topic and fails on any non-finite
+number. Printed lines ("outcome: ...") are the measured counts."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+pytest.importorskip("rclpy")
+
+import campaign as cb  # noqa: E402
+import ros_harness as rh  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
+
+AXES = ["A.x", "A.y", "B.x", "B.y"]
+
+
+def _running(bench: cb.Bench, more: int, since_steps: int = 0):
+    return lambda: bench.steps() >= since_steps + more
+
+
+def test_controller_sigkill_lockstep_waits_with_an_error_and_a_restart_resumes_losing_nothing(tmp_path):  # noqa: E501
+    """Outcome: the model never steps without an answer; ERROR "waiting for currents since
+    sample k" while the controller is dead, the sample number frozen; a new controller
+    answers the republished sample and the run goes on; no sample lost, 0 unanswered."""
+    b = cb.Bench(tmp_path)
+    model = b.model()
+    c1 = b.controller(name="controller1")
+    try:
+        b.wait(_running(b, 300), what="300 lockstep steps")
+        k_kill = b.steps() - 20
+        c1.kill()
+        b.nodes.remove(c1)
+        n0 = len(b.diags)
+        b.wait(lambda: (b.latest(cb.TWIN, n0) or {}).get("state") == "waiting_for_currents",
+               30, "waiting_for_currents")
+        n1 = len(b.diags)
+        b.wait(lambda: len(b.statuses(cb.TWIN, n1)) >= 5, 30, "five statuses while waiting")
+        frozen = b.statuses(cb.TWIN, n1)
+        assert len({s["sample"] for s in frozen}) == 1, [s["sample"] for s in frozen]
+        assert all(s["level"] == cb.ERROR and s["message"].startswith(
+            f"waiting for currents since sample {frozen[0]['sample']}") for s in frozen), \
+            [(s["level"], s["message"]) for s in frozen]
+        k_wait = int(frozen[0]["sample"])
+        i_restart = len(b.currents)
+        b.controller(name="controller2")
+        b.wait(lambda: b.steps() >= k_wait + 300, what="300 steps after the restart")
+        last = b.latest(cb.TWIN)
+        assert last["unanswered_steps"] == "0" and int(last["missing"]) == 1
+    finally:
+        codes = b.close()
+    n = b.assert_lossless(answered=((0, k_kill), (b.first_answer_after(i_restart), 10**9)))
+    assert not b.bad, b.bad[:5]
+    assert codes["model"] == 0, model.output()
+    print(f"outcome: waited at sample {k_wait} ({len(frozen)} ERROR statuses, sample frozen), "
+          f"{n} samples, 0 lost, missing {last['missing']}, unanswered 0; {b.summary(model)}")
+
+
+def test_model_sigkill_and_restart_while_the_controller_runs(tmp_path):
+    """Outcome: the controller's watchdog trips (ERROR, zero current), it accepts the new
+    model's stamps from 0 and levitates again (OK); the new model's run loses nothing."""
+    b = cb.Bench(tmp_path)
+    b.controller()
+    m1 = b.model(name="model1")
+    try:
+        b.wait(_running(b, 300), what="300 steps of the first model")
+        m1.kill()
+        b.nodes.remove(m1)
+        n0 = len(b.diags)
+        b.wait(lambda: any(s["level"] == cb.ERROR and "watchdog" in s["message"]
+                           for s in b.statuses(cb.CTRL, n0)), 30, "the controller's watchdog")
+        s0 = len(b.sensors)
+        m2 = b.model(name="model2")
+        n1 = len(b.diags)
+        b.wait(lambda: (b.latest(cb.TWIN, n1) or {}).get("state") == "running"
+               and b.steps() >= 300, what="300 steps of the second model")
+        b.wait(lambda: (b.latest(cb.CTRL, len(b.diags) - 1) or {}).get("message") ==
+               "levitating", 30, "controller OK again")
+    finally:
+        codes = b.close()
+    n = b.assert_lossless(since=s0, answered=((0, 0),))  # the answers of both runs mix
+    assert b.sample_indices(s0)[0] == 0  # the new model starts at stamp 0, accepted
+    assert not b.bad, b.bad[:5]
+    assert codes["model2"] == 0
+    print(f"outcome: watchdog ERROR, then levitating; second model {n} samples, 0 lost; "
+          f"{b.summary(m2)}")
+
+
+@pytest.mark.parametrize("who", ["controller", "model"])
+def test_sigstop_sigcont_for_one_second_loses_nothing(tmp_path, who):
+    """Outcome (controller stopped): the model waits (ERROR waiting_for_currents) and goes
+    on when it answers. (model stopped): the controller's watchdog trips (ERROR); the
+    model resumes where it was. Either way no sample lost and 0 unanswered steps."""
+    b = cb.Bench(tmp_path)
+    model = b.model()
+    ctrl = b.controller()
+    try:
+        b.wait(_running(b, 300), what="300 steps")
+        n0 = len(b.diags)
+        target = ctrl if who == "controller" else model
+        target.pause()
+        try:
+            b.spin_for(1.0)
+        finally:
+            target.resume()
+        k = b.steps()
+        b.wait(_running(b, 300, k), what="300 steps after the stall")
+        seen = b.statuses(cb.TWIN if who == "controller" else cb.CTRL, n0)
+        if who == "controller":
+            assert any(s["state"] == "waiting_for_currents" and s["level"] == cb.ERROR
+                       for s in seen)
+        else:
+            assert any("watchdog" in s["message"] and s["level"] == cb.ERROR for s in seen)
+        last = b.latest(cb.TWIN)
+        assert last["unanswered_steps"] == "0"
+    finally:
+        codes = b.close()
+    n = b.assert_lossless()
+    assert not b.bad, b.bad[:5]
+    assert codes["model"] == 0 and codes["controller"] == 0
+    print(f"outcome ({who} stopped 1 s): {n} samples, 0 lost, late {last['late']}, missing "
+          f"{last['missing']}, repeats {last['repeats']}, unanswered 0")
+
+
+def test_model_started_before_the_controller_waits_for_discovery_then_runs(tmp_path):
+    """Outcome: WARN "waiting for discovery" (published at the status rate, nothing
+    stepped) until the controller is there, then a lossless run. The other order
+    (controller first) is what every lockstep test does."""
+    b = cb.Bench(tmp_path)
+    b.model()
+    try:
+        b.wait(lambda: len([s for s in b.statuses(cb.TWIN)
+                            if s["state"] == "waiting_for_discovery"]) >= 3, 30,
+               "three statuses waiting for discovery")
+        early = [s for s in b.statuses(cb.TWIN) if s["state"] == "waiting_for_discovery"]
+        assert all(s["level"] == cb.WARN and s["steps"] == "0" for s in early)
+        assert not b.sensors  # nothing published before discovery
+        b.controller()
+        b.wait(_running(b, 300), what="300 steps")
+    finally:
+        codes = b.close()
+    n = b.assert_lossless()
+    assert b.sample_indices()[0] == 0 and not b.bad
+    assert codes["model"] == 0
+    print(f"outcome: {len(early)} WARN statuses waiting for discovery, then {n} samples, 0 lost")
+
+
+def test_two_models_on_one_domain_is_an_error_on_both_models_and_the_controller(tmp_path):
+    b = cb.Bench(tmp_path)
+    b.controller()
+    b.model(name="model1")
+    b.nodes.append(rh.NodeProcess(
+        "amb_model.model_node", {"machine": str(rh.MACHINE), "dt": 1e-4, "status_period": 0.05},
+        tmp_path, b.env, name="model2", ros_args=("-r", "__node:=amb_model2")))
+    try:
+        def reported():
+            nodes = {s.get("node") for s in b.statuses(cb.TWIN) if s["level"] == cb.ERROR
+                     and "2 publishers on /amb/sensors (/amb_model, /amb_model2)" in s["message"]}
+            ctrl = any(s["level"] == cb.ERROR and "2 publishers on /amb/sensors" in s["message"]
+                       for s in b.statuses(cb.CTRL))
+            return nodes == {"/amb_model", "/amb_model2"} and ctrl
+
+        b.wait(reported, 60, "ERROR on both models and the controller")
+    finally:
+        codes = b.close()
+    assert not b.bad, b.bad[:5]
+    assert all(c == 0 for c in codes.values()), codes
+    print("outcome: ERROR '2 publishers on /amb/sensors (/amb_model, /amb_model2)' from both "
+          "models and the controller")
+
+
+def test_hostile_messages_on_every_input_topic_are_rejected_by_reason_and_lose_nothing(tmp_path):  # noqa: E501
+    """NaN, inf, wrong length, unknown names, a stale stamp, then a 10 kHz flood (10 000
+    messages) on /amb/currents, /amb/sensors and /amb/speed_command while the loop runs.
+    Outcome: every message counted under its reason on /diagnostics, nothing non-finite
+    on any topic, no sample lost, 0 unanswered steps."""
+    b = cb.Bench(tmp_path)
+    model = b.model()
+    b.controller()
+    qos = QoSProfile(depth=20000, reliability=ReliabilityPolicy.RELIABLE)
+    node = b.probe.node
+    pubs = {t: node.create_publisher(JointState, t, qos) for t in ("/amb/currents",
+                                                                   "/amb/sensors")}
+    speed = node.create_publisher(Float64, "/amb/speed_command", qos)
+    flood = 10000
+
+    def msg(stamp_ns: int, values, names=()):
+        m = JointState(name=list(names), position=list(values), effort=list(values))
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        return m
+
+    try:
+        b.wait(_running(b, 300), what="300 steps")
+        b.wait(lambda: all(p.get_subscription_count() > 0 for p in pubs.values())
+               and speed.get_subscription_count() > 0, 30, "the injectors matched")
+        for pub in pubs.values():
+            now = b.sensors[-1][0]
+            for m in (msg(now, [math.nan, 0, 0, 0]), msg(now, [math.inf, 0, 0, 0]),
+                      msg(now, [0, 0, 0]), msg(now, [0, 0, 0, 0], ["a", "b", "c", "d"]),
+                      msg(0, [1e-5, 0, 0, 0])):  # stale: the very first sample's stamp
+                pub.publish(m)
+        for v in (math.nan, math.inf):
+            speed.publish(Float64(data=v))
+
+        def counts(name, key):
+            s = b.latest(name)
+            return int(s.get(key, -1)) if s else -1
+
+        b.wait(lambda: counts(cb.TWIN, "rejected_non_finite") == 2
+               and counts(cb.TWIN, "rejected_wrong_length") == 1
+               and counts(cb.TWIN, "rejected_unknown_names") == 1
+               and counts(cb.TWIN, "speed_command_rejected") == 2
+               and counts(cb.CTRL, "rejected_non_finite") == 2
+               and counts(cb.CTRL, "rejected_wrong_length") == 1
+               and counts(cb.CTRL, "rejected_unknown_names") == 1
+               and counts(cb.CTRL, "rejected_stale_stamp") == 1, 30, "single rejections")
+        late_before = counts(cb.TWIN, "late")
+        assert late_before >= 1  # the stale answer to sample 0
+        # the flood: future stamps on /amb/currents, stale ones on /amb/sensors, speeds
+        far = 10**15
+        t0 = rh.time.monotonic()
+        for i in range(flood):
+            pubs["/amb/currents"].publish(msg(far + i * 100_000, [0.1, 0, 0, 0]))
+            pubs["/amb/sensors"].publish(msg(0, [1e-5, 0, 0, 0]))
+            speed.publish(Float64(data=float(i % 50)))
+            if i % 200 == 0:
+                b.probe.executor.spin_once(timeout_sec=0.0)
+        speed.publish(Float64(data=0.0))
+        rate = flood / (rh.time.monotonic() - t0)
+        # the model hears the whole flood; the controller's reader (KEEP_LAST 10 000) may
+        # drop part of it while the model's samples interleave: counted as it arrived
+        b.wait(lambda: counts(cb.TWIN, "rejected_wrong_stamp") == flood, 120,
+               "the flood counted by the model")
+        k = b.steps()
+        b.wait(_running(b, 300, k), what="300 steps after the flood")
+        twin, ctrl = b.latest(cb.TWIN), b.latest(cb.CTRL)
+        assert twin["unanswered_steps"] == "0" and twin["fault"] == ""
+    finally:
+        codes = b.close()
+    n = b.assert_lossless()
+    assert not b.bad, b.bad[:5]
+    assert codes["model"] == 0, model.output()
+    assert int(ctrl["rejected_stale_stamp"]) >= 1
+    ctrl_log = b.nodes[1].output()
+    print(f"outcome: flood at {rate:.0f} msg/s per topic; model rejected {twin['rejected']} "
+          f"(non_finite {twin['rejected_non_finite']}, wrong_length "
+          f"{twin['rejected_wrong_length']}, unknown_names {twin['rejected_unknown_names']}, "
+          f"wrong_stamp {twin['rejected_wrong_stamp']}), late {twin['late']}, speed commands "
+          f"rejected {twin['speed_command_rejected']}; controller rejected {ctrl['rejected']} "
+          f"(stale_stamp {ctrl['rejected_stale_stamp']} of {flood + 1} sent), watchdog trips "
+          f"{ctrl_log.count('watchdog:')}; {n} samples, 0 lost, unanswered 0")
+
+
+def test_bad_runtime_parameters_of_the_new_settings_are_refused_and_nothing_changes(tmp_path):
+    b = cb.Bench(tmp_path)
+    b.model()
+    b.controller()
+    try:
+        b.wait(_running(b, 200), what="200 steps")
+        for name, value, why in (
+                ("on_missing_current", "skip", "on_missing_current: expected one of"),
+                ("recorders", -1, "recorders: must be an integer >= 0"),
+                ("recorder_window", 0, "recorder_window: must be an integer >= 1"),
+                ("dt", -1e-4, "dt: must be a number > 0 [s] (0 = the machine file's twin.dt)")):
+            r = b.probe.set_parameters("amb_model", **{name: value})[0]
+            assert not r.successful and why in r.reason, (name, r.reason)
+        for name, value, why in (
+                ("allow_unstable", "yes", "allow_unstable: must be true or false"),
+                ("dt", -1e-4, "dt: must be a number > 0")):
+            r = b.probe.set_parameters("amb_controller", **{name: value})[0]
+            assert not r.successful and why in r.reason, (name, r.reason)
+        k = b.steps()
+        b.wait(_running(b, 200, k), what="200 more steps")  # the same run goes on
+        t = b.latest(cb.TWIN)
+        assert t["on_missing_current"] == "wait" and t["recorders"] == "0" and t["dt"] == "0.0001"
+        assert b.latest(cb.CTRL)["dt"] == "0.0001"
+    finally:
+        codes = b.close()
+    n = b.assert_lossless()
+    assert not b.bad and all(c == 0 for c in codes.values())
+    print(f"outcome: 6 bad values refused with their reason, the run went on ({n} samples, "
+          "0 lost)")
