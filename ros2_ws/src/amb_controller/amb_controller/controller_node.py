@@ -81,10 +81,11 @@ def law_verdict(machine: Machine, dt: float, method: str):
     return v if v.stable else loop_verdict(machine, dt, 0, method, speed=0.0, search=True)
 
 
-def build_bank(p: dict) -> tuple[ControllerBank, Machine, str]:
+def build_bank(p: dict) -> tuple[ControllerBank, Machine, object]:
     """Validate the parameters and build the laws; ValueError names the bad parameter or,
     for a law whose sampled loop is unstable at dt, the dt, the growing mode and the
-    largest stable dt found. Returns the bank, the machine and the verdict sentence."""
+    largest stable dt found. Returns the bank, the machine and the verdict
+    (:class:`amb_analysis.startup_check.LoopVerdict`)."""
     check_live(p)
     v = p["dt"]
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v >= 0):
@@ -109,7 +110,7 @@ def build_bank(p: dict) -> tuple[ControllerBank, Machine, str]:
     if not verdict.stable and not p["allow_unstable"]:
         raise ValueError(f"refused: {verdict.sentence()}; set allow_unstable:=true to run it "
                          "anyway")
-    return bank, machine, verdict.sentence()
+    return bank, machine, verdict
 
 
 class ControllerNode(Node):
@@ -144,12 +145,12 @@ class ControllerNode(Node):
         except TypeError:
             return 0.1
 
-    def _install(self, p: dict, bank: ControllerBank, machine: Machine, verdict: str) -> None:
+    def _install(self, p: dict, bank: ControllerBank, machine: Machine, verdict) -> None:
         self.p, self.bank, self.error = dict(p), bank, ""
         self._names = bank.names
         self._msg = JointState(name=bank.names)
         self.gate = SampleGate(bank.names, bank.dt)
-        self._verdict = verdict
+        self._verdict, self._stable = verdict.sentence(), verdict.stable
         nb = len(machine.magnetic_bearings)
         self._bearings = [b.name for b in machine.magnetic_bearings]
         self._clearance = np.array([b.clearance if b.clearance is not None else np.inf
@@ -164,7 +165,10 @@ class ControllerNode(Node):
         self._answered_stamp: int | None = None
         self.get_logger().info(f"axes {bank.names}, dt {bank.dt} s, {bank.method}, "
                                f"gain_scale {bank.gain_scale}, enabled {bank.enabled}; "
-                               f"{verdict}")
+                               f"{self._verdict}")
+        if not verdict.stable:
+            self.get_logger().warn(f"allow_unstable: running a law that diverges: "
+                                   f"{self._verdict}")
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         new = dict(self.p)
@@ -273,6 +277,8 @@ class ControllerNode(Node):
             out.append((W, f"saturated: current at the limit in {self._saturated} samples"))
         if not self.bank.enabled:
             out.append((W, "disabled: zero control current"))
+        if not self._stable:
+            out.append((W, f"allow_unstable: {self._verdict}"))
         return sorted(out, key=lambda e: -e[0])
 
     def _publish_status(self) -> None:

@@ -396,7 +396,8 @@ class ModelNode(Node):
             if self.proto.state == "fault":
                 level = ERROR
                 text = f"fault (last finite state: {text})"
-            out.append(DiagnosticStatus(level=bytes([level]), name=f"amb_model: bearing {b['bearing']}",
+            out.append(DiagnosticStatus(level=bytes([level]),
+                                        name=f"amb_model: bearing {b['bearing']}",
                                         message=text, hardware_id=hw,
                                         values=[KeyValue(key=k, value=str(v))
                                                 for k, v in b.items()]))
