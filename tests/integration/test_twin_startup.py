@@ -60,9 +60,13 @@ def test_allow_unstable_runs_the_law_with_a_warning(tmp_path):
 
 
 def test_dt_zero_takes_the_machine_files_twin_dt_and_without_one_both_nodes_refuse(tmp_path):
+    d = yaml.safe_load(rh.MACHINE.read_text())
+    del d["twin"]
+    plain = tmp_path / "no_twin_dt.yaml"
+    plain.write_text(yaml.safe_dump(d))
     b = cb.Bench(tmp_path)
     b.controller(name="c_rig", machine=str(RIG), dt=0.0)
-    b.model(name="m_test", dt=0.0)  # the test machine gives no twin.dt
+    b.model(name="m_plain", dt=0.0, machine=str(plain))
     try:
         b.wait(lambda: b.latest(cb.CTRL) is not None and b.latest(cb.TWIN) is not None, 60,
                "both statuses")
@@ -71,7 +75,7 @@ def test_dt_zero_takes_the_machine_files_twin_dt_and_without_one_both_nodes_refu
         assert t["level"] == cb.ERROR and t["state"] == "idle"
         assert "dt: 0 means the machine file's twin.dt, which" in t["message"]
         assert "does not give" in t["message"]
-        r = b.probe.set_parameters("amb_controller", machine=str(rh.MACHINE))[0]
+        r = b.probe.set_parameters("amb_controller", machine=str(plain))[0]
         assert not r.successful and "dt: 0 means the machine file's twin.dt" in r.reason
     finally:
         b.close()

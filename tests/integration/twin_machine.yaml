@@ -36,3 +36,5 @@ gravity: true
 model:
   guyan: true
   n_modes: 2                 # rigid-body modes only: the bending modes (1.6, 4 kHz, undamped) are destabilised by the loop phase lag
+twin:
+  dt: 1.0e-4                 # s: the nodes' default sample period (their dt = 0)

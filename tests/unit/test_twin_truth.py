@@ -143,6 +143,8 @@ def test_without_a_clearance_the_report_says_so_and_a_dropped_rotor_faults_at_th
 def test_machine_file_twin_dt(rig):
     assert rig.twin.dt == 2e-5
     d = yaml.safe_load(TEST_MACHINE.read_text())
+    assert Machine.from_dict(d).twin.dt == 1e-4
+    del d["twin"]
     assert Machine.from_dict(d).twin.dt is None
     for bad, why in ((0.0, "twin.dt: must be > 0, got 0.0"), (-1e-4, "twin.dt: must be > 0"),
                      (math.inf, "twin.dt"), ("fast", "twin.dt")):

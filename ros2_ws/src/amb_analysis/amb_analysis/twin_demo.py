@@ -249,7 +249,7 @@ class DemoClient:
 
     def _on_diag(self, arr) -> None:
         values = {st.name: {kv.key: kv.value for kv in st.values} for st in arr.status}
-        cur = values.get("amb_model: currents")
+        cur = values.get("amb_model: twin")
         if cur is None:
             return
         self.currents = cur
