@@ -285,3 +285,73 @@ def test_bad_runtime_parameters_of_the_new_settings_are_refused_and_nothing_chan
     assert not b.bad and all(c == 0 for c in codes.values())
     print(f"outcome: 6 bad values refused with their reason, the run went on ({n} samples, "
           "0 lost)")
+
+
+def test_lockstep_waits_for_its_recorders_and_realtime_does_not(tmp_path):
+    """recorders: 1, recorder_window: 50; the test acks as recorder "probe_rec"
+    (/amb/recorder_ack, std_msgs/Header, reliable depth 100). Outcome: no step before the
+    ack of the handshake sample (WARN, then ERROR "waiting for recorder ..." after
+    current_timeout), then the model runs exactly 50 samples ahead of the newest ack and
+    waits; each ack lets it go on; nothing lost."""
+    from rclpy.qos import QoSProfile as Q
+    from std_msgs.msg import Header
+
+    b = cb.Bench(tmp_path)
+    b.controller()
+    model = b.model(recorders=1, recorder_window=50)
+    ack = b.probe.node.create_publisher(Header, "/amb/recorder_ack",
+                                        Q(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+
+    def send(k: int) -> None:
+        h = Header(frame_id="probe_rec")
+        h.stamp.sec, h.stamp.nanosec = divmod(k * b.dt_ns, 1_000_000_000)
+        ack.publish(h)
+
+    try:
+        b.wait(lambda: any(s["level"] == cb.ERROR and s["message"].startswith(
+            "waiting for recorder ? since sample 0") for s in b.statuses(cb.TWIN)), 60,
+            "ERROR waiting for the recorder")
+        assert b.steps() == 0 and b.sample_indices() == [0]
+        b.wait(lambda: ack.get_subscription_count() > 0, 30, "the ack matched")
+        send(0)
+        b.wait(lambda: max(b.sample_indices()) == 50 and b.latest(cb.TWIN)["state"] ==
+               "waiting_for_recorders", 30, "50 samples ahead of the ack")
+        n0 = len(b.diags)
+        b.wait(lambda: len(b.statuses(cb.TWIN, n0)) >= 3, 30, "statuses while waiting")
+        assert max(b.sample_indices()) == 50  # held there
+        assert b.latest(cb.TWIN)["message"].startswith("waiting for recorder probe_rec")
+        for k in (40, 100, 400):
+            send(k)
+            b.wait(lambda k=k: max(b.sample_indices()) == k + 50, 30, f"window after ack {k}")
+    finally:
+        codes = b.close()
+    n = b.assert_lossless()
+    assert not b.bad and codes["model"] == 0, model.output()
+    print(f"outcome: waited for the recorder's first ack, then ran 50 samples ahead of each "
+          f"ack; {n} samples, 0 lost")
+
+
+def test_realtime_mode_runs_on_the_wall_clock_with_the_same_checks(tmp_path):
+    """Realtime at 0.2 ms with a recorder required: it does not wait for the recorder, the
+    samples flow, the status is published, nothing non-finite; killing the controller
+    gives ERROR waiting_for_currents and counted unanswered steps (zero current)."""
+    b = cb.Bench(tmp_path, dt=2e-4)
+    model = b.model(mode="realtime", recorders=1)
+    ctrl = b.controller()
+    try:
+        b.wait(lambda: b.steps() >= 300, 60, "300 realtime steps")
+        assert b.latest(cb.TWIN)["state"] == "running"
+        ctrl.kill()
+        b.nodes.remove(ctrl)
+        b.wait(lambda: (b.latest(cb.TWIN) or {}).get("state") == "waiting_for_currents"
+               and b.latest(cb.TWIN)["level"] == cb.ERROR, 30, "waiting_for_currents")
+        k = b.steps()
+        b.wait(lambda: b.steps() > k + 100, 30, "realtime steps on without answers")
+        t = b.latest(cb.TWIN)
+        assert int(t["unanswered_steps"]) > 100
+    finally:
+        codes = b.close()
+    b.assert_lossless(answered=((0, 0),))
+    assert not b.bad and codes["model"] == 0, model.output()
+    print(f"outcome: realtime {t['steps']} steps, late {t['late']}, missing {t['missing']}, "
+          f"unanswered {t['unanswered_steps']} after the controller died")
