@@ -113,8 +113,8 @@ def main() -> None:
                             "initial_offset": [1e-4, 0.0]}, tmp, env, name="model_ls")
 
     def steps():
-        s = [(t, int(d["amb_model: currents"]["steps"])) for t, d in diags
-             if "amb_model: currents" in d]
+        s = [(t, int(d["amb_model: twin"]["steps"])) for t, d in diags
+             if "amb_model: twin" in d]
         return s
 
     probe.spin_until(lambda: any(n >= n_steps for _, n in steps()), 300, "lockstep run",
@@ -122,7 +122,7 @@ def main() -> None:
     s = [x for x in steps() if 0 < x[1] < n_steps]
     (t0, n0), (t1, n1) = s[0], s[-1]
     rate = (n1 - n0) / (t1 - t0)
-    late = [d["amb_model: currents"] for _, d in diags if "amb_model: currents" in d][-1]
+    late = [d["amb_model: twin"] for _, d in diags if "amb_model: twin" in d][-1]
     model.stop()
     ctrl.stop()
     print(f"lockstep: {rate:8.0f} steps per wall s ({n1 - n0} steps), late {late['late']}, "
@@ -145,7 +145,7 @@ def main() -> None:
     probe.spin_until(lambda: time.perf_counter() - t_start > 5.0, 10, "5 s of realtime")
     a = np.array(arrivals)
     periods = np.diff(a) * 1e6
-    cur = [d["amb_model: currents"] for _, d in diags if "amb_model: currents" in d]
+    cur = [d["amb_model: twin"] for _, d in diags if "amb_model: twin" in d]
     model.stop()
     ctrl.stop()
     probe.close()

@@ -180,7 +180,8 @@ def test_recorders_gate_the_start_and_the_window():
 
 def test_realtime_holds_counts_late_and_missing_and_never_waits():
     p, clock = proto(mode="realtime", current_timeout=0.2, recorders=3)
-    assert p.state == "running"
+    assert p.state == "waiting_for_discovery" and not p.realtime_ready(False)
+    assert p.realtime_ready(True) and p.state == "running" and p.realtime_ready(False)
     p.realtime_sent()  # sample 0 out
     assert p.on_currents(0, [], [1, 1, 1, 1]) == "accepted"
     np.testing.assert_array_equal(p.realtime_take(), [1, 1, 1, 1])
@@ -193,6 +194,7 @@ def test_realtime_holds_counts_late_and_missing_and_never_waits():
     np.testing.assert_array_equal(p.realtime_take(), [0, 0, 0, 0])  # wait acts as zero
     assert p.missing == 1 and p.unanswered_steps == 1 and p.state == "waiting_for_currents"
     h, clock = proto(mode="realtime", on_missing_current="hold")
+    h.realtime_ready(True)
     h.realtime_sent()
     h.on_currents(0, [], [3, 3, 3, 3])
     h.realtime_take()

@@ -35,7 +35,7 @@ Lockstep (the model is the clock)::
   waiting_for_recorders, an ERROR after ``current_timeout``). The required recorders are
   the first ``recorders`` distinct names heard.
 
-Realtime (a wall timer at dt): the tick steps with the latest accepted currents
+Realtime (a wall timer at dt, from discovery on): the tick steps with the latest accepted currents
 (zero-order hold); an answer not to the previous sample is counted ``late``; none for
 ``current_timeout`` counts ``missing`` and steps with zero (``wait`` and ``zero``: a
 realtime loop cannot wait) or the last answer (``hold``), counted ``unanswered_steps``.
@@ -137,7 +137,7 @@ class ModelProtocol:
     def reset_counts(self) -> None:
         """Counts, answer and run state back to the start (the physics restarts): the
         next lockstep sample goes through the handshake again. Stamps keep counting."""
-        self.state = "waiting_for_discovery" if self.mode == "lockstep" else "running"
+        self.state = "waiting_for_discovery"
         self.late = self.missing = self.repeats = self.unanswered_steps = 0
         self.rejected = dict.fromkeys(REASONS, 0)
         self.steps = 0
@@ -330,6 +330,15 @@ class ModelProtocol:
         return self.u
 
     # ------------------------------------------------------------------ realtime
+
+    def realtime_ready(self, discovered: bool) -> bool:
+        """Realtime: True once the tick may run (discovery seen once, like the lockstep
+        start: a falling rotor before any controller is heard is not a test of it)."""
+        if self.state == "waiting_for_discovery":
+            if not discovered:
+                return False
+            self.state = "running"
+        return True
 
     def realtime_sent(self) -> None:
         """Realtime: sample k has been published."""

@@ -346,6 +346,8 @@ class ModelNode(Node):
         proto = self.proto
         if self.twin is None or proto.state == "fault" or proto.done:
             return
+        if not proto.realtime_ready(self._lockstep_ready()):
+            return
         if proto.out:  # a sample is out: step over it
             self._step(proto.realtime_take())
             if proto.state == "fault":
