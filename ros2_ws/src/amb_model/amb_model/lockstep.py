@@ -65,7 +65,7 @@ def stamp_ns(sec: int, nanosec: int) -> int:
     return int(sec) * 1_000_000_000 + int(nanosec)
 
 
-def check_vector(names: Sequence[str], values: Sequence[float], axes: Sequence[str],
+def check_vector(names: Sequence[str], values: Sequence[float], axes: list[str],
                  out: np.ndarray) -> str:
     """Check one message's per-axis vector against the axes; "" and the values written to
     ``out`` in ``axes`` order, or the reason it is refused (``wrong_length``,
@@ -73,17 +73,15 @@ def check_vector(names: Sequence[str], values: Sequence[float], axes: Sequence[s
     n = len(axes)
     if len(values) != n:
         return "wrong_length"
-    names = list(names)
-    if names and names != list(axes):
+    if names and list(names) != axes:
         if len(names) != n or set(names) != set(axes):
             return "unknown_names"
         order = {a: i for i, a in enumerate(names)}
-        v = np.array([values[order[a]] for a in axes], dtype=float)
-    else:
-        v = np.asarray(values, dtype=float)
-    if not np.isfinite(v).all():
+        values = [values[order[a]] for a in axes]
+    # a few floats: plain Python is cheaper than numpy here (this runs every sample)
+    if not all(map(math.isfinite, values)):
         return "non_finite"
-    out[:] = v
+    out[:] = values
     return ""
 
 
