@@ -32,7 +32,7 @@ VENV    := .venv
 PY      := $(VENV)/bin/python
 PIP     := $(PY) -m pip --disable-pip-version-check
 COLCON  := $(VENV)/bin/colcon
-PKGS    := amb_model amb_controller amb_analysis
+PKGS    := amb_model amb_controller amb_analysis amb_bringup
 SRC_DIR := ros2_ws/src
 
 # The packages are importable from source, the same way pytest sees them
@@ -75,7 +75,7 @@ $(VENV)/.stamp: requirements.txt
 	@# The rerun viewer/CLI collects usage analytics unless told not to (written
 	@# once to the user's rerun config; the RERUN_ANALYTICS variable does not do it).
 	@if [ -x $(VENV)/bin/rerun ]; then $(VENV)/bin/rerun analytics disable >/dev/null 2>&1 || true; fi
-	@# The venv's Python sees the three packages from source, so `.venv/bin/python -m
+	@# The venv's Python sees the four packages from source, so `.venv/bin/python -m
 	@# amb_analysis ...` works outside make too (no PYTHONPATH, no sourcing needed).
 	@printf '%s\n' $(foreach p,$(PKGS),$(CURDIR)/$(SRC_DIR)/$(p)) \
 	  > "$$($(PY) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/amb_packages.pth"
@@ -97,11 +97,11 @@ install/.stamp: $(VENV)/.stamp $(PKG_FILES)
 
 demo: setup
 	$(PY) -m amb_analysis.demo config/machines
-	$(PY) -m amb_analysis.twin_demo config/machines/rig_two_bearing.yaml --out out
+	$(PY) -m amb_bringup.twin_demo config/machines/rig_two_bearing.yaml --out out
 
 # The paper's motor through the nodes (20 000 samples at the 100 us period it picks).
 demo-paper: setup
-	$(PY) -m amb_analysis.twin_demo config/machines/five_axis_motor.yaml --out out/paper_demo \
+	$(PY) -m amb_bringup.twin_demo config/machines/five_axis_motor.yaml --out out/paper_demo \
 	  --steps 20000
 
 test: setup

@@ -2,8 +2,9 @@
 
 Every run gets its own ``ROS_DOMAIN_ID`` (from the test process id and a counter, in
 1..101), ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a temporary ``HOME``. Nodes run
-as ``python -m pkg.module --ros-args --params-file ...``; their output is captured to a
-file for the failure message; they are stopped with SIGINT, then SIGKILL after a timeout.
+as ``python -m pkg.module --ros-args --params-file ...`` through the bring-up's own
+supervisor (:mod:`amb_bringup.supervisor`); their output is captured to a file for the
+failure message; they are stopped with SIGINT, then SIGKILL after a timeout.
 Waiting is on discovery and on data, never on fixed sleeps.
 """
 
@@ -11,9 +12,6 @@ from __future__ import annotations
 
 import itertools
 import os
-import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -21,7 +19,7 @@ import yaml
 
 REPO = Path(__file__).resolve().parents[2]
 PKG_DIRS = [str(REPO / "ros2_ws" / "src" / p) for p in ("amb_model", "amb_controller",
-                                                        "amb_analysis")]
+                                                        "amb_analysis", "amb_bringup")]
 MACHINE = Path(__file__).with_name("twin_machine.yaml")
 
 _counter = itertools.count()
@@ -52,49 +50,40 @@ def ros_env(home: Path, domain_id: int) -> dict[str, str]:
 
 
 class NodeProcess:
-    """One node in its own process, parameters from a generated params file."""
+    """One node in its own process, parameters from a generated params file (started and
+    stopped by :mod:`amb_bringup.supervisor`, as bring-up does)."""
 
     def __init__(self, module: str, params: dict, workdir: Path, env: dict[str, str],
                  name: str | None = None) -> None:
+        from amb_bringup import supervisor
+
         self.module = module
         self.name = name or module.rsplit(".", 1)[-1]
         workdir.mkdir(parents=True, exist_ok=True)
         self.params_file = workdir / f"{self.name}.params.yaml"
         self.params_file.write_text(yaml.safe_dump({"/**": {"ros__parameters": params}}))
         self.log_path = workdir / f"{self.name}.log"
-        self._log = self.log_path.open("wb")
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", module, "--ros-args", "--params-file", str(self.params_file)],
-            stdout=self._log, stderr=subprocess.STDOUT, env=env, cwd=str(workdir))
+        self._node = supervisor.launch(self.name, supervisor.command(module, self.params_file),
+                                       log_path=self.log_path, env=env, cwd=workdir)
+        self.proc = self._node.proc
 
     @property
     def pid(self) -> int:
         return self.proc.pid
 
     def alive(self) -> bool:
-        return self.proc.poll() is None
+        return self._node.alive()
 
     def output(self) -> str:
-        self._log.flush()
-        return self.log_path.read_text(errors="replace")
+        return self._node.output()
 
     def kill(self) -> None:
         """Crash it: SIGKILL, no goodbye to the other participants."""
-        if self.alive():
-            self.proc.send_signal(signal.SIGKILL)
-            self.proc.wait(timeout=10)
+        self._node.kill()
 
     def stop(self, timeout: float = 10.0) -> int | None:
         """SIGINT, wait, then SIGKILL; returns the exit code."""
-        if self.alive():
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(timeout=10)
-        self._log.close()
-        return self.proc.returncode
+        return self._node.stop(timeout)
 
 
 class Probe:

@@ -50,7 +50,7 @@ def _alive(pid: int) -> bool:
 def test_bringup_reports_discovery_and_stops_cleanly_on_sigint(tmp_path):
     env = rh.ros_env(tmp_path, rh.new_domain_id())
     proc = subprocess.Popen(
-        [sys.executable, "-m", "amb_analysis.bringup", str(rh.MACHINE), "--config", str(CONFIG),
+        [sys.executable, "-m", "amb_bringup.bringup", str(rh.MACHINE), "--config", str(CONFIG),
          "--mode", "lockstep", "--max-steps", "2000", "--timeout", "30"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=tmp_path)
     q = _lines(proc)
@@ -95,7 +95,7 @@ def test_twin_demo_runs_end_to_end_and_writes_the_recording_and_the_analyses(tmp
     env = rh.ros_env(tmp_path, rh.new_domain_id())
     t0 = time.monotonic()
     r = subprocess.run(
-        [sys.executable, "-m", "amb_analysis.twin_demo", str(machine), "--out", str(out),
+        [sys.executable, "-m", "amb_bringup.twin_demo", str(machine), "--out", str(out),
          "--steps", str(steps), "--config", str(CONFIG), "--timeout", "30"],
         capture_output=True, text=True, env=env, cwd=tmp_path, timeout=90)
     text = r.stdout + r.stderr
@@ -104,8 +104,13 @@ def test_twin_demo_runs_end_to_end_and_writes_the_recording_and_the_analyses(tmp
     assert "twin demo: OK" in text
     for part in ("rigid-body critical speeds", "progress:", "== summary", "closed-loop modes",
                  "critical speeds (analysis node)", "stability", "sensitivity (ISO 14839-3)",
-                 "peak orbit vs clearance"):
+                 "peak orbit vs clearance", "recordings (each recorder's own account"):
         assert part in text, part
+    for recorder in ("orbit_viewer", "twin_demo"):  # each recorder's own account: 0 lost
+        assert f"{recorder}: {steps}/{steps} samples recorded, 0 lost, no gap" in text, text
+        if recorder != "twin_demo":
+            acc = json.loads((out / "recording" / f"{recorder}.json").read_text())
+            assert (acc["stored"], acc["missing"], acc["first_ns"]) == (steps, 0, 0), acc
     started = [int(p) for p in re.findall(r"\(pid (\d+)\)", text)]
     assert len(started) == 4 and not any(_alive(p) for p in started), text
     assert "exit 0, viewer exit 0, controller exit 0, model exit 0" in text

@@ -1,4 +1,4 @@
-"""The three ROS packages are valid ament_python packages and colcon built them as such.
+"""The four ROS packages are valid ament_python packages and colcon built them as such.
 
 The manifest checks run anywhere. The install checks need `make setup` (colcon build
 into install/) and are skipped when install/ is absent, e.g. when pytest is run
@@ -22,7 +22,11 @@ ENTRY_POINTS = {
     "amb_analysis": {
         "analysis_node": "amb_analysis.analysis_node:main",
         "orbit_viewer": "amb_analysis.orbit_viewer:main",
-        "bringup": "amb_analysis.bringup:main",
+    },
+    "amb_bringup": {
+        "bringup": "amb_bringup.bringup:main",
+        "twin_demo": "amb_bringup.twin_demo:main",
+        "bag_recorder": "amb_bringup.bag_recorder:main",
     },
 }
 PACKAGES = sorted(ENTRY_POINTS)
@@ -31,6 +35,11 @@ needs_install = pytest.mark.skipif(
     not INSTALL.is_dir(),
     reason="install/ absent: run `make setup` (colcon build) to check the installed packages",
 )
+
+
+def test_the_workspace_holds_exactly_the_four_packages():
+    found = sorted(p.parent.name for p in SRC.glob("*/package.xml"))
+    assert found == ["amb_analysis", "amb_bringup", "amb_controller", "amb_model"], found
 
 
 @pytest.mark.parametrize("pkg", PACKAGES)
@@ -45,6 +54,8 @@ def test_manifest_is_valid_ament_python(pkg):
     assert "rclpy" in exec_deps
     if pkg == "amb_analysis":
         assert {"amb_model", "amb_controller"} <= exec_deps
+    if pkg == "amb_bringup":
+        assert {"amb_model", "amb_controller", "amb_analysis"} <= exec_deps
 
 
 @pytest.mark.parametrize("pkg", PACKAGES)

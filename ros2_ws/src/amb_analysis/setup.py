@@ -22,8 +22,6 @@ setup(
         "console_scripts": [
             "analysis_node = amb_analysis.analysis_node:main",
             "orbit_viewer = amb_analysis.orbit_viewer:main",
-            "bringup = amb_analysis.bringup:main",
-            "twin_demo = amb_analysis.twin_demo:main",
         ],
     },
 )

@@ -1,11 +1,15 @@
 """ROS 2 node: the orbit of each bearing and the displacement time series, to rerun.
 
-Subscribes ``/amb/sensors`` (and ``/amb/speed``). Samples are buffered in numpy arrays
-and sent with ``send_columns`` at ``flush_rate`` Hz (never one log call per sample):
-``orbit/<bearing>`` Points2D (x, y in um) and ``displacement/<axis>`` Scalars (um), on the
-timeline ``time`` (sample stamp), plus ``speed_rpm``. ``output``: a ``.rrd`` path, ``spawn``
-(native viewer) or ``web`` (gRPC + web viewer; the rerun servers are local, open the
-printed 127.0.0.1 address).
+Subscribes ``/amb/sensors`` (reliable, keep all) and ``/amb/speed``; it is a recorder of the
+twin's recorder-ack protocol (:mod:`amb_analysis.recorder_ack`): repeated stamps (the
+lockstep handshake repeats sample 0) are dropped, gaps are counted by stamp and logged,
+the newest stored stamp is acknowledged on ``/amb/recorder_ack`` as ``recorder_name``, and
+the account goes to the log and to ``summary_path`` (JSON) at shutdown. Samples are
+buffered in numpy arrays and sent with ``send_columns`` at ``flush_rate`` Hz (never one
+log call per sample): ``orbit/<bearing>`` Points2D (x, y in um) and
+``displacement/<axis>`` Scalars (um), on the timeline ``time`` (sample stamp), plus
+``speed_rpm``. ``output``: a ``.rrd`` path, ``spawn`` (native viewer) or ``web`` (gRPC +
+web viewer; the rerun servers are local, open the printed 127.0.0.1 address).
 """
 
 from __future__ import annotations
@@ -20,11 +24,12 @@ import numpy as np
 import rerun as rr
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from amb_model.node_main import run_node
+
+from .recorder_ack import SENSOR_QOS, RecorderAck
 
 PARAMETERS = {
     "output": ("out/orbits.rrd", ".rrd file, 'spawn' (native viewer) or 'web' (127.0.0.1)"),
@@ -32,6 +37,8 @@ PARAMETERS = {
     "web_port": (9090, "web viewer port (output: web)"),
     "grpc_port": (9876, "rerun gRPC port (output: web)"),
     "capacity": (200000, "buffered samples before a forced flush"),
+    "recorder_name": ("orbit_viewer", "name in /amb/recorder_ack (unique per recorder)"),
+    "summary_path": ("", "JSON account of stored samples and gaps, written at shutdown"),
 }
 
 
@@ -122,15 +129,21 @@ class OrbitViewer(Node):
         self.buffer = OrbitBuffer(p["capacity"])
         self._speeds: list[tuple[float, float]] = []
         self._t_last = 0.0
-        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-        self.create_subscription(JointState, "/amb/sensors", self._on_sample, qos)
+        self.recorder = RecorderAck(self, str(p["recorder_name"]), str(p["summary_path"]))
+        self.create_subscription(JointState, "/amb/sensors", self._on_sample, SENSOR_QOS)
         self.create_subscription(Float64, "/amb/speed", self._on_speed, 10)
         self.create_timer(1.0 / float(p["flush_rate"]), self.flush)
 
     def _on_sample(self, msg: JointState) -> None:
         st = msg.header.stamp
+        if self.buffer.names is not None and len(msg.position) != len(self.buffer.names):
+            return  # malformed: not stored, so it shows as a gap
+        if not self.recorder.offer(st):  # a repeat (the handshake's sample 0)
+            return
         self._t_last = st.sec + st.nanosec * 1e-9
-        if self.buffer.add(self._t_last, msg.name, msg.position):
+        full = self.buffer.add(self._t_last, msg.name, msg.position)
+        self.recorder.stored()
+        if full:
             self.flush()
 
     def _on_speed(self, msg: Float64) -> None:
@@ -148,6 +161,7 @@ class OrbitViewer(Node):
 
     def close(self) -> None:
         self.flush()
+        self.recorder.close()
         self.rec.flush(timeout_sec=5.0)  # never hang the shutdown on a stuck sink
         self.rec.disconnect()
         if self._server is not None:  # the web viewer we started, by its own handle

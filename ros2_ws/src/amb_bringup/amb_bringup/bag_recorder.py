@@ -1,0 +1,118 @@
+"""ROS 2 node: every twin topic to an MCAP rosbag2 (``python -m amb_bringup.bag_recorder``).
+
+Parameters: ``output`` (the bag directory; it must not exist), ``recorder_name`` (its name
+in ``/amb/recorder_ack``), ``summary_path`` (JSON account written at the end, optional).
+Subscribes each topic of :data:`amb_bringup.bag_file.TOPICS` raw (the serialized CDR is
+stored as it came), reliable and keep-all. On ``/amb/sensors`` it is a recorder of the
+recorder-ack protocol: repeated stamps (the lockstep handshake repeats sample 0) are not
+stored, gaps are counted by stamp, the newest stored stamp is acknowledged.
+
+On SIGINT or SIGTERM it stops taking new work, keeps reading until nothing has arrived
+for :data:`DRAIN_QUIET` s (at most :data:`DRAIN_MAX` s), then closes the bag (MCAP
+summary and ``metadata.yaml``): a stop loses nothing that was already on its way.
+"""
+
+from __future__ import annotations
+
+import faulthandler
+import signal
+import sys
+import time
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rosidl_runtime_py.utilities import get_message
+
+from amb_analysis.recorder_ack import SENSOR_QOS, RecorderAck
+
+from .bag_file import TOPICS, BagFile, header_stamp_ns
+
+PARAMETERS = {
+    "output": ("out/twin_bag", "bag directory to create (MCAP rosbag2); must not exist"),
+    "recorder_name": ("bag_recorder", "name in /amb/recorder_ack (unique per recorder)"),
+    "summary_path": ("", "JSON account of stored samples and gaps, written at the end"),
+}
+DRAIN_QUIET = 0.3  # s without a message before the bag is closed on a stop
+DRAIN_MAX = 5.0  # s at most spent draining
+
+
+class BagRecorder(Node):
+    def __init__(self) -> None:
+        super().__init__("amb_bag_recorder")
+        for name, (default, text) in PARAMETERS.items():
+            self.declare_parameter(name, default, ParameterDescriptor(description=text))
+        p = {n: self.get_parameter(n).value for n in PARAMETERS}
+        self.bag = BagFile(p["output"])
+        self.recorder = RecorderAck(self, str(p["recorder_name"]), str(p["summary_path"]))
+        self.t_last = time.monotonic()
+        self.malformed = 0
+        for topic, msgtype in TOPICS.items():
+            cls = get_message(msgtype)
+            cb = self._on_sample if topic == "/amb/sensors" else self._writer_for(topic)
+            self.create_subscription(cls, topic, cb, SENSOR_QOS, raw=True)
+        self.get_logger().info(f"recording {len(TOPICS)} topics to {p['output']}")
+
+    def _writer_for(self, topic: str):
+        def write(data: bytes) -> None:
+            self.t_last = time.monotonic()
+            self.bag.write(topic, time.time_ns(), data)
+        return write
+
+    def _on_sample(self, data: bytes) -> None:
+        self.t_last = time.monotonic()
+        try:
+            stamp = header_stamp_ns(data)
+        except ValueError:
+            self.malformed += 1
+            return
+        if not self.recorder.offer_ns(stamp):  # the handshake's repeats of sample 0
+            return
+        self.bag.write("/amb/sensors", time.time_ns(), data)
+        self.recorder.stored()
+
+    def close(self) -> None:
+        self.bag.close()
+        counts = ", ".join(f"{t} {n}" for t, n in sorted(self.bag.counts.items()))
+        self.get_logger().info(f"bag closed: {counts or 'no message'}"
+                               + (f"; {self.malformed} malformed samples" if self.malformed
+                                  else ""))
+        self.recorder.close()
+
+
+def main(args=None) -> None:
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = []
+
+    def on_signal(signum, _frame):
+        stop.append(signum)
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        node = BagRecorder()
+    except (OSError, ValueError) as exc:  # an existing bag, a bad name: say it, exit 1
+        print(f"bag_recorder: refused: {exc}", file=sys.stderr, flush=True)
+        rclpy.try_shutdown()
+        sys.exit(1)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while not stop and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        t_stop = time.monotonic()  # drain what is on its way, then close
+        while rclpy.ok() and time.monotonic() - t_stop < DRAIN_MAX \
+                and time.monotonic() - max(node.t_last, t_stop) < DRAIN_QUIET:
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        node.close()
+        executor.remove_node(node)
+        node.destroy_node()
+        executor.shutdown()
+        rclpy.try_shutdown()
+
+if __name__ == "__main__":
+    main()
