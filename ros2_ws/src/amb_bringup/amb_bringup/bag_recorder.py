@@ -20,11 +20,14 @@ import sys
 import time
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
-from rosidl_runtime_py.utilities import get_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Header
 
 from amb_analysis.recorder_ack import SENSOR_QOS, RecorderAck
 
@@ -35,6 +38,9 @@ PARAMETERS = {
     "recorder_name": ("bag_recorder", "name in /amb/recorder_ack (unique per recorder)"),
     "summary_path": ("", "JSON account of stored samples and gaps, written at the end"),
 }
+MESSAGE_CLASSES = {"sensor_msgs/msg/JointState": JointState, "std_msgs/msg/Float64": Float64,
+                   "diagnostic_msgs/msg/DiagnosticArray": DiagnosticArray,
+                   "rosgraph_msgs/msg/Clock": Clock, "std_msgs/msg/Header": Header}
 DRAIN_QUIET = 0.3  # s without a message before the bag is closed on a stop
 DRAIN_MAX = 5.0  # s at most spent draining
 
@@ -50,7 +56,7 @@ class BagRecorder(Node):
         self.t_last = time.monotonic()
         self.malformed = 0
         for topic, msgtype in TOPICS.items():
-            cls = get_message(msgtype)
+            cls = MESSAGE_CLASSES[msgtype]
             cb = self._on_sample if topic == "/amb/sensors" else self._writer_for(topic)
             self.create_subscription(cls, topic, cb, SENSOR_QOS, raw=True)
         self.get_logger().info(f"recording {len(TOPICS)} topics to {p['output']}")
