@@ -16,7 +16,7 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests" / "integration"))
-for p in ("amb_model", "amb_controller", "amb_analysis"):
+for p in ("amb_model", "amb_controller", "amb_analysis", "amb_bringup"):
     sys.path.insert(0, str(REPO / "ros2_ws" / "src" / p))
 
 import ros_harness as rh  # noqa: E402
