@@ -84,6 +84,53 @@ def test_bringup_reports_discovery_and_stops_cleanly_on_sigint(tmp_path):
     assert not left, f"left running: {left}\n{out}"
 
 
+def test_bringup_records_a_bag_and_a_viewer_account_of_every_sample_and_stops_cleanly(tmp_path):
+    pytest.importorskip("rosbags")
+    from std_msgs.msg import Header
+
+    from amb_bringup.bag_file import read_bag
+
+    n, dt = 800, 1e-4
+    dom = rh.new_domain_id()
+    env = rh.ros_env(tmp_path, dom)
+    probe = rh.Probe(dom)
+    acks = probe.record(Header, "/amb/recorder_ack",
+                        keep=lambda m: (m.frame_id, m.stamp.sec * 10**9 + m.stamp.nanosec))
+    bag = tmp_path / "bag"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "amb_bringup.bringup", str(rh.MACHINE), "--config", str(CONFIG),
+         "--mode", "lockstep", "--dt", str(dt), "--max-steps", str(n), "--viewer", "--bag",
+         str(bag), "--timeout", "30"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=tmp_path)
+    q = _lines(proc)
+    try:
+        last = (n - 1) * round(dt * 1e9)
+        probe.spin_until(lambda: all(max((s for f, s in acks if f == name), default=-1) >= last
+                                     for name in ("orbit_viewer", "bag_recorder")),
+                         90, f"both recorders' acks of sample {n - 1}")
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=30)
+    finally:
+        probe.close()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    seen = []
+    while (line := q.get(timeout=5)) is not None:
+        seen.append(line)
+    out = "\n".join(seen)
+    assert code == 0, out
+    assert {"viewer", "bag", "controller", "model"} == set(
+        re.findall(r"started (\w+) \(pid \d+\)", out)), out
+    assert "killing" not in out, out
+    got = read_bag(bag, topics={"/amb/sensors", "/amb/currents"})
+    ks = [round((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) / 1e5)
+          for _, m in got["/amb/sensors"]]
+    assert ks == list(range(n)), "the bag holds every sample once"
+    assert {round((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) / 1e5)
+            for _, m in got["/amb/currents"]} == set(range(n))
+
+
 PAPER_MACHINE = rh.REPO / "config" / "machines" / "five_axis_motor.yaml"
 
 

@@ -4,8 +4,9 @@ Starts the model, the controller (and optionally the orbit viewer, the analysis 
 the rosbag2 recorder) as processes with their parameter files from ``config/nodes/`` and
 the given machine, waits until the model sees the controller (discovery), forwards
 Ctrl-C to them (SIGINT) and stops them cleanly (SIGKILL only after a timeout). The model
-is told how many recorders (viewer, bag) to wait for (``recorders``). Keeps DDS on this
-host.
+is told how many recorders (viewer, bag) to wait for (``recorders``, and
+``min_subscribers`` = the controller and the recorders), so a lockstep run is recorded
+from its first sample. Keeps DDS on this host.
 """
 
 from __future__ import annotations
@@ -54,6 +55,8 @@ def node_overrides(name: str, a: argparse.Namespace, machine: str, recorders: in
         over["dt"] = a.dt
     if name == "model":
         over["recorders"] = recorders
+        if recorders:  # start once the controller and every recorder read the samples
+            over["min_subscribers"] = 1 + recorders
         if a.mode is not None:
             over["mode"] = a.mode
         if a.max_steps is not None:
