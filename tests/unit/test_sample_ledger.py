@@ -84,3 +84,23 @@ def test_describe_and_bad_arguments():
     with pytest.raises(ValueError):
         SampleLedger().acked(0.0)
     assert stamp_ns(2, 5) == 2_000_000_005
+
+
+def test_a_restarted_model_is_a_new_run_not_a_repeat():
+    led = SampleLedger()
+    feed(led, [0, 0, 1, 2, 3])
+    led.acked(1.0)
+    assert feed(led, [0, 0, 1]) == [True, False, True]  # stamps from 0 again: a new run
+    assert led.restarts == 1 and led.stored == 6 and led.missing == 0
+    assert led.ack_due(1.0001)  # the new run's first sample is acknowledged at once
+    assert led.summary()["restarts"] == 1 and "1 model restarts" in led.describe()
+
+
+def test_heartbeat_repeats_the_newest_ack_while_nothing_new_comes():
+    led = SampleLedger(heartbeat=0.5)
+    assert not led.heartbeat_due(0.0)  # nothing stored
+    led.accept(0)
+    assert led.heartbeat_due(0.0)  # pending
+    led.acked(10.0)
+    assert not led.heartbeat_due(10.4)
+    assert led.heartbeat_due(10.5)

@@ -53,11 +53,16 @@ class RecorderAck:
     def offer(self, stamp) -> bool:
         """A sample's ``builtin_interfaces/Time`` stamp: True if new (the caller stores
         it, then calls :meth:`stored`)."""
-        return self.ledger.accept(stamp_ns(stamp.sec, stamp.nanosec))
+        return self.offer_ns(stamp_ns(stamp.sec, stamp.nanosec))
 
     def offer_ns(self, stamp: int) -> bool:
-        """As :meth:`offer`, for a stamp in integer nanoseconds."""
-        return self.ledger.accept(stamp)
+        """As :meth:`offer`, for a stamp in integer nanoseconds. A repeat of the newest
+        acknowledged stamp (the handshake) is acknowledged again at once."""
+        if self.ledger.accept(stamp):
+            return True
+        if stamp == self.ledger.acked_ns:
+            self._ack(time.monotonic())
+        return False
 
     def stored(self) -> None:
         """The sample accepted last is stored: ack if due, report a new gap."""
@@ -79,8 +84,9 @@ class RecorderAck:
         self._pub.publish(self._msg)
 
     def _on_timer(self) -> None:
-        if self.ledger.pending():
-            self._ack(time.monotonic())
+        now = time.monotonic()
+        if self.ledger.heartbeat_due(now):
+            self._ack(now)
 
     def summary(self) -> dict:
         return {"recorder": self.name, **self.ledger.summary()}

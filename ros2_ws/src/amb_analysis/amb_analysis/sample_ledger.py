@@ -10,7 +10,11 @@ repeats sample 0 during the lockstep handshake, so a recorder
   missing samples) and remembers the first such gap;
 - acknowledges the newest stored stamp (the recorder-ack protocol of
   ``docs/twin_contract.md``): at once for the first sample, then whenever
-  ``ack_every`` samples were stored since the last ack or ``ack_period`` seconds passed.
+  ``ack_every`` samples were stored since the last ack or ``ack_period`` seconds passed,
+  and again every ``heartbeat`` seconds while nothing new comes (an ack sent before the
+  model's reader matched is lost: the repeat reaches it);
+- takes a stamp 0 after later ones for a restarted model (a new run: ``restarts``), not
+  for a repeat, and goes on counting from it.
 
 The sample period is given (``dt_ns``) or read off the stream as the smallest spacing of
 two stored stamps; the gap count is exact either way, because every spacing is kept as a
@@ -23,6 +27,7 @@ from collections import Counter
 
 ACK_PERIOD = 0.01  # s: at most one ack per this wall time while samples arrive...
 ACK_EVERY = 200  # ...but at least one per this many stored samples
+HEARTBEAT = 0.5  # s: the newest ack again while nothing new is stored
 
 
 def stamp_ns(sec: int, nanosec: int) -> int:
@@ -35,7 +40,7 @@ class SampleLedger:
     monotonic wall clock in seconds."""
 
     def __init__(self, dt_ns: int | None = None, ack_period: float = ACK_PERIOD,
-                 ack_every: int = ACK_EVERY) -> None:
+                 ack_every: int = ACK_EVERY, heartbeat: float = HEARTBEAT) -> None:
         if dt_ns is not None and dt_ns <= 0:
             raise ValueError(f"dt_ns: must be > 0 ns, got {dt_ns}")
         if ack_period <= 0 or ack_every < 1:
@@ -44,6 +49,8 @@ class SampleLedger:
         self._dt_ns = dt_ns
         self.ack_period = float(ack_period)
         self.ack_every = int(ack_every)
+        self.heartbeat = float(heartbeat)
+        self.restarts = 0
         self.stored = 0
         self.repeats = 0
         self.first_ns: int | None = None
@@ -60,10 +67,15 @@ class SampleLedger:
         """True if the sample stamped ``stamp`` [ns] is new (store it), False for a repeat
         or an older stamp (drop it)."""
         if self.newest_ns is not None and stamp <= self.newest_ns:
-            self.repeats += 1
-            return False
+            if stamp != 0 or self.newest_ns == 0:
+                self.repeats += 1
+                return False
+            self.restarts += 1  # sample 0 again after later ones: a new run begins
+            self.newest_ns = None
+            self.acked_ns = None
         if self.newest_ns is None:
-            self.first_ns = stamp
+            if self.first_ns is None:
+                self.first_ns = stamp
         else:
             gap = stamp - self.newest_ns
             self._spacings[gap] += 1
@@ -121,6 +133,13 @@ class SampleLedger:
         samples of a run come without a successor)."""
         return self.newest_ns is not None and self.newest_ns != self.acked_ns
 
+    def heartbeat_due(self, now: float) -> bool:
+        """For a periodic timer: an ack is pending, or the last one is ``heartbeat`` s
+        old (sent again)."""
+        if self.newest_ns is None:
+            return False
+        return self.pending() or self._t_ack is None or now - self._t_ack >= self.heartbeat
+
     def acked(self, now: float) -> int:
         """Record that the newest stored stamp was acknowledged at ``now``; returns it."""
         if self.newest_ns is None:
@@ -136,7 +155,8 @@ class SampleLedger:
         """Plain (JSON-ready) account: stored, repeats, first/newest stamp, dt, missing,
         gaps and the first gap."""
         gap = self.first_gap()
-        return {"stored": self.stored, "repeats": self.repeats, "first_ns": self.first_ns,
+        return {"stored": self.stored, "repeats": self.repeats, "restarts": self.restarts,
+                "first_ns": self.first_ns,
                 "newest_ns": self.newest_ns, "dt_ns": self.dt_ns, "missing": self.missing,
                 "gaps": self.gaps,
                 "first_gap": None if gap is None else {"after_ns": gap[0], "missing": gap[1]}}
@@ -146,7 +166,8 @@ class SampleLedger:
         if self.newest_ns is None:
             return "no sample stored"
         text = (f"{self.stored} samples stored (stamps {self.first_ns * 1e-9:.6g}-"
-                f"{self.newest_ns * 1e-9:.6g} s), {self.repeats} repeats dropped, ")
+                f"{self.newest_ns * 1e-9:.6g} s), {self.repeats} repeats dropped, "
+                + (f"{self.restarts} model restarts, " if self.restarts else ""))
         gap = self.first_gap()
         if gap is None:
             return text + "no gap"

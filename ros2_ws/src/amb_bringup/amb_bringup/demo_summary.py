@@ -80,6 +80,9 @@ def recording_problems(name: str, acc: dict | None, plan: Plan) -> list[str]:
                    f"{gap['missing']} after sample {round(gap['after_ns'] / dt)})")
     if acc.get("first_ns") not in (0, None):
         out.append(f"{name} missed the first {round(acc['first_ns'] / dt)} samples")
+    if acc.get("restarts"):
+        out.append(f"{name} saw the model start again from sample 0 "
+                   f"{acc['restarts']} times")
     if acc["stored"] < plan.steps:
         out.append(f"{name} recorded {acc['stored']} samples, expected {plan.steps}")
     return out
