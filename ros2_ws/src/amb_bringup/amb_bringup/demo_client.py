@@ -126,6 +126,9 @@ class DemoClient:
                 if text not in self.faults:
                     self.faults.append(text)
         cur = values.get(MODEL_STATUS)
+        if cur is None:  # the loop's status under another name: the one counting steps
+            cur = next((v for n, v in values.items() if n.startswith("amb_model")
+                        and "steps" in v), None)
         if cur is None:
             return
         self.currents = cur
