@@ -27,6 +27,7 @@ def client(currents=None, faults=(), results=None):
     c.unanswered = int(c.currents.get("unanswered_steps", 0))
     c.faults = list(faults)
     c.results = results if results is not None else {"campbell": {"success": True}}
+    c.touchdown = {"A": 0, "B": 0}
     return c
 
 
@@ -69,6 +70,13 @@ def test_steps_without_their_answer_fail_the_run(currents, key, count):
     problems = verdict(PLAN, run_with(c, {"v": account(range(1000))}), Path("x.rrd"))
     assert problems == ([f"the model stepped {count} samples without their answer ({key})"]
                         if count else [])
+
+
+def test_a_touchdown_fails_the_run():
+    c = client()
+    c.touchdown = {"A": 292, "B": 0}
+    assert verdict(PLAN, run_with(c, {"v": account(range(1000))}), Path("x.rrd")) == [
+        "the rotor touched the auxiliary bearing (A: 292 samples)"]
 
 
 def test_a_fault_a_failed_analysis_and_a_short_rrd_fail_the_run():

@@ -90,7 +90,8 @@ def recording_problems(name: str, acc: dict | None, plan: Plan) -> list[str]:
 
 def verdict(plan: Plan, run: Run, rrd: Path) -> list[str]:
     """Every reason the run is not a success (empty: OK): a failed analysis, a step taken
-    without its answer, a fault the model reported, a recording gap or a short recording."""
+    without its answer, a fault the model reported, a touchdown, a recording gap or a short
+    recording."""
     c = run.client
     out = []
     if any(not d.get("success") for d in c.results.values()):
@@ -100,6 +101,10 @@ def verdict(plan: Plan, run: Run, rrd: Path) -> list[str]:
         out.append(f"the model stepped {unanswered} samples without their answer ({key})")
     for text in c.faults:
         out.append(f"the model reported a fault: {text}")
+    touched = {b: n for b, n in sorted(c.touchdown.items()) if n}
+    if touched:
+        out.append("the rotor touched the auxiliary bearing (" + ", ".join(
+            f"{b}: {n} samples" for b, n in touched.items()) + ")")
     for name, acc in sorted(run.recorders.items()):
         out += recording_problems(name, acc, plan)
     if run.recorded is None:

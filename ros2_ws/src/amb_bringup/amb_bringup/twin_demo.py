@@ -19,8 +19,9 @@ On one machine (default ``config/machines/rig_two_bearing.yaml``):
 
 Exit 0 when everything ran and nothing was lost; 1 when a node died (its last output
 lines are printed), a step stalled, an analysis failed, the model stepped a sample without
-its answer or reported a fault, or a recorder lost or missed a sample; 2 for a bad machine
-file; 130 on Ctrl-C. The nodes are never SIGKILLed unless they ignore SIGINT for 10 s.
+its answer or reported a fault, the rotor touched down, or a recorder lost or missed a
+sample; 2 for a bad machine file; 130 on Ctrl-C. The nodes are never SIGKILLed unless
+they ignore SIGINT for 10 s.
 """
 
 from __future__ import annotations
