@@ -69,11 +69,20 @@ def main(argv: list[str] | None = None) -> int:
     env = rh.ros_env(tmp, dom)
     probe = rh.Probe(dom, "soak_probe")
     last = {}
+    worst = {}  # bearing -> (largest clearance use, zone, touchdown samples)
 
     def on_diag(arr):
-        v = rh.diagnostic_values(arr).get("amb_model: currents")
+        values = rh.diagnostic_values(arr)
+        v = values.get("amb_model: currents")
         if v is not None:
             last.update(v)
+        for name, b in values.items():
+            if name.startswith("amb_model: bearing ") and "clearance_use" in b:
+                key = name.removeprefix("amb_model: bearing ")
+                use = float(b["clearance_use"])
+                old = worst.get(key, (-1.0, "-", 0))
+                worst[key] = (max(use, old[0]), b["zone"] if use >= old[0] else old[1],
+                              max(int(b.get("touchdown_samples", 0)), old[2]))
 
     probe.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 50)
     ctrl = rh.NodeProcess("amb_controller.controller_node",
@@ -123,6 +132,9 @@ def main(argv: list[str] | None = None) -> int:
           f"= {steps * dt / max(wall, 1e-9):.2f} x wall; late {late} "
           f"({late / max(steps, 1):.1%}), missing {missing}; exit codes model {codes[0]}, "
           f"controller {codes[1]}")
+    for b, (use, zone, touch) in sorted(worst.items()):
+        print(f"  bearing {b}: largest clearance use {use:.3f} (zone {zone}), touchdown "
+              f"samples {touch}")
     return 0
 
 
