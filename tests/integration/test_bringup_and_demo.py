@@ -50,7 +50,7 @@ def _alive(pid: int) -> bool:
 def test_bringup_reports_discovery_and_stops_cleanly_on_sigint(tmp_path):
     env = rh.ros_env(tmp_path, rh.new_domain_id())
     proc = subprocess.Popen(
-        [sys.executable, "-m", "amb_analysis.bringup", str(rh.MACHINE), "--config", str(CONFIG),
+        [sys.executable, "-m", "amb_bringup.bringup", str(rh.MACHINE), "--config", str(CONFIG),
          "--mode", "lockstep", "--max-steps", "2000", "--timeout", "30"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=tmp_path)
     q = _lines(proc)
@@ -84,6 +84,53 @@ def test_bringup_reports_discovery_and_stops_cleanly_on_sigint(tmp_path):
     assert not left, f"left running: {left}\n{out}"
 
 
+def test_bringup_records_a_bag_and_a_viewer_account_of_every_sample_and_stops_cleanly(tmp_path):
+    pytest.importorskip("rosbags")
+    from std_msgs.msg import Header
+
+    from amb_bringup.bag_file import read_bag
+
+    n, dt = 800, 1e-4
+    dom = rh.new_domain_id()
+    env = rh.ros_env(tmp_path, dom)
+    probe = rh.Probe(dom)
+    acks = probe.record(Header, "/amb/recorder_ack",
+                        keep=lambda m: (m.frame_id, m.stamp.sec * 10**9 + m.stamp.nanosec))
+    bag = tmp_path / "bag"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "amb_bringup.bringup", str(rh.MACHINE), "--config", str(CONFIG),
+         "--mode", "lockstep", "--dt", str(dt), "--max-steps", str(n), "--viewer", "--bag",
+         str(bag), "--timeout", "30"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=tmp_path)
+    q = _lines(proc)
+    try:
+        last = (n - 1) * round(dt * 1e9)
+        probe.spin_until(lambda: all(max((s for f, s in acks if f == name), default=-1) >= last
+                                     for name in ("orbit_viewer", "bag_recorder")),
+                         90, f"both recorders' acks of sample {n - 1}")
+        proc.send_signal(signal.SIGINT)
+        code = proc.wait(timeout=30)
+    finally:
+        probe.close()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    seen = []
+    while (line := q.get(timeout=5)) is not None:
+        seen.append(line)
+    out = "\n".join(seen)
+    assert code == 0, out
+    assert {"viewer", "bag", "controller", "model"} == set(
+        re.findall(r"started (\w+) \(pid \d+\)", out)), out
+    assert "killing" not in out, out
+    got = read_bag(bag, topics={"/amb/sensors", "/amb/currents"})
+    ks = [round((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) / 1e5)
+          for _, m in got["/amb/sensors"]]
+    assert ks == list(range(n)), "the bag holds every sample once"
+    assert {round((m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) / 1e5)
+            for _, m in got["/amb/currents"]} == set(range(n))
+
+
 PAPER_MACHINE = rh.REPO / "config" / "machines" / "five_axis_motor.yaml"
 
 
@@ -95,7 +142,7 @@ def test_twin_demo_runs_end_to_end_and_writes_the_recording_and_the_analyses(tmp
     env = rh.ros_env(tmp_path, rh.new_domain_id())
     t0 = time.monotonic()
     r = subprocess.run(
-        [sys.executable, "-m", "amb_analysis.twin_demo", str(machine), "--out", str(out),
+        [sys.executable, "-m", "amb_bringup.twin_demo", str(machine), "--out", str(out),
          "--steps", str(steps), "--config", str(CONFIG), "--timeout", "30"],
         capture_output=True, text=True, env=env, cwd=tmp_path, timeout=90)
     text = r.stdout + r.stderr
@@ -104,8 +151,13 @@ def test_twin_demo_runs_end_to_end_and_writes_the_recording_and_the_analyses(tmp
     assert "twin demo: OK" in text
     for part in ("rigid-body critical speeds", "progress:", "== summary", "closed-loop modes",
                  "critical speeds (analysis node)", "stability", "sensitivity (ISO 14839-3)",
-                 "peak orbit vs clearance"):
+                 "peak orbit vs clearance", "recordings (each recorder's own account"):
         assert part in text, part
+    for recorder in ("orbit_viewer", "twin_demo"):  # each recorder's own account: 0 lost
+        assert f"{recorder}: {steps}/{steps} samples recorded, 0 lost, no gap" in text, text
+        if recorder != "twin_demo":
+            acc = json.loads((out / "recording" / f"{recorder}.json").read_text())
+            assert (acc["stored"], acc["missing"], acc["first_ns"]) == (steps, 0, 0), acc
     started = [int(p) for p in re.findall(r"\(pid (\d+)\)", text)]
     assert len(started) == 4 and not any(_alive(p) for p in started), text
     assert "exit 0, viewer exit 0, controller exit 0, model exit 0" in text
