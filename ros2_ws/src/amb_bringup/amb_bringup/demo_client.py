@@ -23,7 +23,7 @@ from amb_analysis.sample_ledger import stamp_ns
 ANALYSES = ("campbell", "eigen_loci", "unbalance_response", "static_response", "root_locus",
             "sensitivity")
 NAME = "twin_demo"  # this client's recorder name
-MODEL_STATUS = "amb_model: currents"
+MODEL_STATUS = "amb_model: twin"
 
 
 @dataclass
