@@ -50,15 +50,18 @@ def run(env, *args, module="amb_analysis", timeout=120):
 # command, extra arguments, file stems written, text the table must show
 CASES = [
     ("campbell", ["--speeds", 0, 20000, 21], ["campbell"],
-     ["Modes at 0 rpm", "forward mechanical", "Critical speeds:", "STABLE over 0-20000 rpm"]),
-    ("eigenloci", ["--speeds", 0, 20000, 11], ["eigenloci"], ["tracked modes", "Stability:"]),
-    ("unbalance", ["--speeds", 0, 20000, 41, "--nodes", 1, 6, 11], ["unbalance"],
-     ["peak |Z| [um]", "Peak control current", "Critical speeds:"]),
-    ("static", [], ["static"], ["static deflection", "Bearing A: sensor displacement"]),
-    ("rootlocus", ["--gains", 0.2, 2.0, 19], ["rootlocus"],
-     ["Stability limits", "At unity gain: stable"]),
+     ["Modes at 0 rpm", "forward mechanical", "Critical speeds (damping ratio < 0.2",
+      "STABLE over 0-20000 rpm"]),
+    ("eigenloci", ["--speeds", 0, 20000, 11], ["eigen_loci"], ["tracked modes", "Stability:"]),
+    ("unbalance", ["--speeds", 0, 20000, 41, "--nodes", 1, 6, 11], ["unbalance_response"],
+     ["peak |Z| 0-peak [um]", "Peak control current", "Critical speeds:",
+      "Stability: STABLE over 0-20000 rpm"]),
+    ("static", [], ["static_response"], ["static deflection", "Bearing A: sensor displacement",
+                                          "Stability at 0 rpm: STABLE"]),
+    ("rootlocus", ["--gains", 0.2, 2.0, 19], ["root_locus"],
+     ["Stability limits", "At unity gain: STABLE"]),
     ("sensitivity", ["--bearing", "A", "--frequencies", 1, 3000, 400],
-     ["sensitivity_A_x"], ["ISO 14839-3 zone", "peak |S|"]),
+     ["sensitivity_A_x"], ["ISO 14839-3 zone", "peak |S|", "Stability at 0 rpm: STABLE"]),
 ]
 
 
@@ -71,12 +74,12 @@ def test_each_command_prints_a_table_and_writes_csv_json_png_and_rrd(
     assert proc.returncode == 0, proc.stderr
     for text in shows:
         assert text in proc.stdout, proc.stdout
+    # the stability verdict comes before the tables
+    assert "STABLE" in proc.stdout.splitlines()[1] or "stable" in proc.stdout.splitlines()[1]
     for stem in stems:
-        for ext in ("csv", "json", "png"):
+        for ext in ("csv", "json", "png", "rrd"):
             path = out / f"{stem}.{ext}"
             assert path.is_file() and path.stat().st_size > 0, path
-    rrd = out / f"{command}.rrd"
-    assert rrd.is_file() and rrd.stat().st_size > 0
     assert not any((Path(env["HOME"])).rglob("*rerun*")), "rerun wrote to HOME"
 
 

@@ -51,7 +51,10 @@ def full(machine) -> Machine:
 
 
 def _forward_crossing(c, j, target_rpm):
-    crit, modes = c.critical_speeds, c.critical_speed_modes
+    # every 1x crossing, the well-damped controller modes' too (the paper lists them)
+    rows = c.crossings()
+    crit = np.array([r["speed"] for r in rows])
+    modes = np.array([r["mode"] for r in rows], dtype=int)
     mine = crit[modes == j] if crit.size else crit
     if not mine.size:
         return np.nan, np.nan

@@ -1,28 +1,46 @@
 """Command line: ``python -m amb_analysis COMMAND MACHINE.yaml [options]``.
 
-Commands: campbell, eigenloci, unbalance, static, rootlocus, sensitivity. Each prints a
-table and writes ``<command>.csv``, ``.json``, ``.png`` and ``.rrd`` into ``--out``
-(default ``out/<command>``). Speeds on the command line are in rpm, frequencies in Hz.
-Exit status 2 for a bad machine file or bad arguments, with a one-line message.
+Commands: campbell, eigenloci, unbalance, static, rootlocus, sensitivity, report. Each
+prints the stability verdict first, then its table, and writes the result's files into
+``--out`` (default ``out/<command>``), named as the library and the ROS node name them
+(:func:`amb_analysis.outputs.file_stem`: ``campbell``, ``eigen_loci``, ``root_locus``,
+``unbalance_response``, ``static_response``, ``sensitivity_<bearing>_<axis>``, each as
+``.csv``, ``.json``, ``.png`` and ``.rrd``); ``report`` writes ``report.html`` and
+``report.json``. Speeds on the command line are in rpm, frequencies in Hz. Plausibility
+warnings about the machine file go to stderr.
+
+Exit status: 0; 2 for a bad machine file or bad arguments, with a one-line message; 3
+with ``--fail-unstable`` when the loop is unstable anywhere in the analysis (for CI).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from amb_model.machine import Machine, MachineError
+from amb_model.plausibility import plausibility_warnings
 
 from .campbell import campbell, eigen_loci, root_locus
+from .outputs import write_result
 from .response import static_response, unbalance_response
 from .sensitivity import sensitivity
+from .tables import (
+    critical_speed_lines,
+    mode_table,
+    point_verdict,
+    stability_verdict,
+    sweep_verdict,
+    table,
+)
+from .units import RPM
 
-RPM = np.pi / 30.0  # rad/s per rpm
-COMMANDS = ("campbell", "eigenloci", "unbalance", "static", "rootlocus", "sensitivity")
+COMMANDS = ("campbell", "eigenloci", "unbalance", "static", "rootlocus", "sensitivity",
+            "report")
+EXIT_UNSTABLE = 3
 
 
 class Progress:
@@ -41,57 +59,6 @@ class Progress:
             self.stream.flush()
         elif i == n:
             self.stream.write(f"{self.label}: {i}/{n} done\n")
-
-
-def _table(rows: list[list], header: list[str]) -> str:
-    cells = [header] + [[str(c) for c in r] for r in rows]
-    widths = [max(len(r[k]) for r in cells) for k in range(len(header))]
-    def numeric(text: str) -> bool:
-        try:
-            float(text)
-        except ValueError:
-            return False
-        return True
-
-    left = [not all(numeric(r[k]) for r in cells[1:]) for k in range(len(header))]
-    lines = ["  ".join(c.ljust(w) if lft else c.rjust(w)
-                       for c, w, lft in zip(r, widths, left, strict=True)) for r in cells]
-    lines.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(lines)
-
-
-def mode_table(rows: list[dict]) -> str:
-    """Rows of :meth:`Campbell.mode_table` as text."""
-    return _table(
-        [[r["mode"], r["kind"], f"{round(r['whirl_hz'], 1) + 0.0:.1f}",
-          f"{round(r['whirl_rpm']) + 0.0:.0f}",
-          f"{r['decay']:.4g}", f"{r['damping_ratio']:.3f}"] for r in rows],
-        ["mode", "kind", "whirl [Hz]", "whirl [rpm]", "decay [1/s]", "damping [-]"],
-    )
-
-
-def stability_verdict(result) -> str:
-    """One line: stable over the sweep, or where and which mode goes unstable first."""
-    rpm = result.speeds / RPM
-    span = f"{rpm[0]:.0f}-{rpm[-1]:.0f} rpm"
-    decay = result.decay
-    if np.all(result.stable):
-        i, j = np.unravel_index(np.argmin(decay), decay.shape)
-        return (f"STABLE over {span}: least decay {decay[i, j]:.3g} 1/s "
-                f"(mode {j}, {result.kind[j]}, {result.whirl_hz[i, j]:.0f} Hz at {rpm[i]:.0f} rpm)")
-    i = int(np.flatnonzero(~result.stable)[0])
-    j = int(np.argmin(decay[i]))
-    return (f"UNSTABLE at {rpm[i]:.0f} rpm (first of {span}): mode {j} ({result.kind[j]}, "
-            f"{result.whirl_hz[i, j]:.0f} Hz) decay {decay[i, j]:.3g} 1/s")
-
-
-def critical_speed_lines(result) -> str:
-    crit = result.critical_speeds / RPM
-    if not crit.size:
-        return "Critical speeds: none in the sweep"
-    parts = [f"{c:.0f} rpm (mode {j})" for c, j in zip(crit, result.critical_speed_modes,
-                                                         strict=True)]
-    return "Critical speeds: " + ", ".join(parts)
 
 
 def _linspace(values, name: str, parser: argparse.ArgumentParser, log: bool = False):
@@ -115,7 +82,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Closed-loop analyses of a rotor on active magnetic bearings.",
     )
     p.add_argument("command", choices=COMMANDS)
-    p.add_argument("machine", type=Path, help="machine description (YAML, see API.md)")
+    p.add_argument("machine", type=Path,
+                   help="machine description (YAML, see docs/machine_file.md)")
     p.add_argument("--speeds", nargs=3, type=float, metavar=("START_RPM", "STOP_RPM", "N"),
                    help="speed sweep [rpm] (default 0 20000 41; unbalance 0 20000 201)")
     p.add_argument("--nodes", nargs="+", type=int,
@@ -130,29 +98,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="spin speed [rpm] for static, rootlocus, sensitivity (default 0)")
     p.add_argument("--max-whirl-hz", type=float, default=None,
                    help="upper whirl limit of the Campbell / eigen-loci figure")
+    p.add_argument("--operating-range", nargs=2, type=float, metavar=("N_MIN", "N_MCS"),
+                   help="report: operating speed range [rpm] for the API 617 audit")
+    p.add_argument("--fail-unstable", action="store_true",
+                   help=f"exit {EXIT_UNSTABLE} when the loop is unstable anywhere in the analysis")
     p.add_argument("--out", type=Path, default=None, help="output folder (default out/COMMAND)")
     return p
 
 
-def _write(result, out: Path, stem: str, plot: Callable[[Path], Path] | None = None,
-           recording=None) -> list[Path]:
-    files = [result.to_csv(out / f"{stem}.csv"), result.to_json(out / f"{stem}.json"),
-             (plot or result.plot)(out / f"{stem}.png")]
-    if recording is not None:
-        result.log_to(recording)
-    return files
-
-
-def _with_rrd(out: Path, command: str, machine: Machine, body) -> list[Path]:
-    from .rerun_views import recording_to_file  # rerun loads only when there is output
-
-    rrd = out / f"{command}.rrd"
-    recording = recording_to_file(rrd, f"amb_analysis_{command}_{machine.name}")
-    try:
-        files = body(recording)
-    finally:
-        recording.disconnect()
-    return [*files, rrd]
+def _save(out: Path, result, **plot_options) -> list[Path]:
+    return write_result(result, out, plot_options=plot_options)
 
 
 def run_campbell(machine, args, parser, out, eigenloci=False):
@@ -163,11 +118,11 @@ def run_campbell(machine, args, parser, out, eigenloci=False):
     lines = [f"{machine.name}: {'velocity eigen loci' if eigenloci else 'Campbell diagram'}, "
              f"{speeds[0]:.0f}-{speeds[-1]:.0f} rpm, {speeds.size} speeds, "
              f"{len(result.kind)} tracked modes",
+             "Stability: " + stability_verdict(result),
              f"Modes at {speeds[0]:.0f} rpm:", mode_table(result.mode_table(0)),
-             critical_speed_lines(result), "Stability: " + stability_verdict(result)]
-    files = _with_rrd(out, name, machine, lambda rec: _write(
-        result, out, name, lambda p: result.plot(p, max_whirl_hz=args.max_whirl_hz), rec))
-    return lines, files
+             critical_speed_lines(result)]
+    files = _save(out, result, max_whirl_hz=args.max_whirl_hz)
+    return lines, files, bool(np.all(result.stable))
 
 
 def _default_nodes(machine: Machine) -> list[int]:
@@ -189,16 +144,13 @@ def run_unbalance(machine, args, parser, out):
     imax = np.abs(result.current).max(axis=0) if result.current.size else []
     lines = [f"{machine.name}: unbalance response, {speeds[0]:.0f}-{speeds[-1]:.0f} rpm, "
              f"{speeds.size} speeds",
-             _table(rows, ["node", "peak |Z| [um]", "at [rpm]"]),
-             "Peak control current: " + (", ".join(
+             sweep_verdict(result.stable, result.least_decay, result.speeds),
+             table(rows, ["node", "peak |Z| 0-peak [um]", "at [rpm]"]),
+             "Peak control current (0-peak): " + (", ".join(
                  f"{b} {i:.3g} A" for b, i in zip(result.bearings, imax, strict=True)) or "-"),
              "Critical speeds: " + (", ".join(f"{c:.0f} rpm" for c in crit) or "none")]
-    from .figures import plot_unbalance_response
-
-    files = _with_rrd(out, "unbalance", machine, lambda rec: _write(
-        result, out, "unbalance",
-        lambda p: plot_unbalance_response(result, p, critical_speeds_rpm=crit), rec))
-    return lines, files
+    files = _save(out, result, critical_speeds_rpm=crit)
+    return lines, files, bool(np.all(result.stable))
 
 
 def run_static(machine, args, parser, out):
@@ -207,13 +159,13 @@ def run_static(machine, args, parser, out):
     rows = [[k, f"{result.positions[k] * 1e3:.1f}", f"{z[k].real * 1e6:.3f}",
              f"{z[k].imag * 1e6:.3f}"] for k in range(z.size)]
     lines = [f"{machine.name}: static deflection at {args.speed_rpm:.0f} rpm",
-             _table(rows, ["node", "z [mm]", "x [um]", "y [um]"])]
+             point_verdict(result.stable, float(-np.real(result.least_damped)),
+                           f"{args.speed_rpm:.0f} rpm"),
+             table(rows, ["node", "z [mm]", "x [um]", "y [um]"])]
     for b, s, i in zip(result.bearings, result.sensor_displacement, result.current, strict=True):
         lines.append(f"Bearing {b}: sensor displacement {abs(s) * 1e6:.3g} um, "
                      f"static current x {i.real:+.3f} A, y {i.imag:+.3f} A")
-    files = _with_rrd(out, "static", machine, lambda rec: _write(result, out, "static",
-                                                                 recording=rec))
-    return lines, files
+    return lines, _save(out, result), result.stable
 
 
 def run_rootlocus(machine, args, parser, out):
@@ -222,23 +174,23 @@ def run_rootlocus(machine, args, parser, out):
                         progress=Progress("rootlocus: gains"))
     summary = result.summary()
     limits = summary["stability_limits"]
-    unity = summary["stable_at_unity"]
+    unity = result.stable_at_unity
     lines = [f"{machine.name}: root locus at {args.speed_rpm:.0f} rpm, loop gain x "
              f"{gains[0]:g}..{gains[-1]:g} ({gains.size} factors)",
+             "At unity gain: " + ({True: "STABLE", False: "UNSTABLE",
+                                   None: "not in the range"}[unity]),
              "Stability limits (gain factor): " + (", ".join(f"{g:.3g}" for g in limits)
-                                                   or "none in the range"),
-             "At unity gain: " + ({True: "stable", False: "UNSTABLE",
-                                   None: "not in the range"}[unity])]
+                                                   or "none in the range")]
     i = int(np.argmin(np.abs(gains - 1.0)))
     s = result.eigenvalues[i]
     order = np.argsort(-s.real)[:8]
+    from .tracking import kind_at
+
     lines.append(f"Least damped modes at gain x {gains[i]:g}:")
-    lines.append(_table([[j, result.kind[j], f"{s[j].real:.4g}",
-                          f"{s[j].imag / (2 * np.pi):.1f}"] for j in order],
-                        ["mode", "kind", "Re s [1/s]", "Im s [Hz]"]))
-    files = _with_rrd(out, "rootlocus", machine, lambda rec: _write(result, out, "rootlocus",
-                                                                    recording=rec))
-    return lines, files
+    lines.append(table([[j, kind_at(result.kind[j], s[j]), f"{s[j].real:.4g}",
+                         f"{s[j].imag / (2 * np.pi):.1f}"] for j in order],
+                       ["mode", "kind", "Re s [1/s]", "Im s [Hz]"]))
+    return lines, _save(out, result), unity is not False
 
 
 def run_sensitivity(machine, args, parser, out):
@@ -248,20 +200,32 @@ def run_sensitivity(machine, args, parser, out):
     if not names:
         raise ValueError("magnetic_bearings: the machine has no magnetic bearing")
     results = [sensitivity(machine, n, freqs, args.speed_rpm * RPM, args.axis) for n in names]
-    rows = [[r.bearing, r.axis, f"{r.peak:.3f}", f"{20 * np.log10(r.peak):.2f}",
-             f"{r.peak_frequency_hz:.1f}", r.zone] for r in results]
+    stable = results[0].stable
+    rows = [[r.bearing, r.axis, r.zone, f"{r.peak:.3f}", f"{20 * np.log10(r.peak):.2f}",
+             f"{r.peak_frequency_hz:.1f}"] for r in results]
     lines = [f"{machine.name}: sensitivity at {args.speed_rpm:.0f} rpm, "
              f"{freqs[0]:g}-{freqs[-1]:g} Hz ({freqs.size} frequencies)",
-             _table(rows, ["bearing", "axis", "peak |S|", "peak [dB]", "at [Hz]",
-                           "ISO 14839-3 zone"])]
+             point_verdict(stable, results[0].least_decay, f"{args.speed_rpm:.0f} rpm")
+             + ("" if stable else ": no ISO 14839-3 zone for an unstable loop"),
+             table(rows, ["bearing", "axis", "ISO 14839-3 zone", "peak |S|", "peak [dB]",
+                          "at [Hz]"])]
+    files = [f for r in results for f in _save(out, r)]
+    return lines, files, stable
 
-    def body(rec):
-        files = []
-        for r in results:
-            files += _write(r, out, f"sensitivity_{r.bearing}_{r.axis}", recording=rec)
-        return files
 
-    return lines, _with_rrd(out, "sensitivity", machine, body)
+def run_report(machine, args, parser, out):
+    from .report import design_report, write_report
+
+    rng = None
+    if args.operating_range is not None:
+        n1, n2 = args.operating_range
+        if not 0 < n1 <= n2:
+            parser.error(f"--operating-range: need 0 < N_MIN <= N_MCS, got {n1:g} {n2:g}")
+        rng = (n1, n2)
+    rep = design_report(machine, rng, progress=Progress("report: speeds"))
+    lines = [f"{machine.name}: design audit"]
+    lines += [f"{check}: {verdict} ({detail})" for check, verdict, detail in rep.verdicts]
+    return lines, write_report(rep, out), rep.stable
 
 
 RUNNERS = {
@@ -271,6 +235,7 @@ RUNNERS = {
     "static": run_static,
     "rootlocus": run_rootlocus,
     "sensitivity": run_sensitivity,
+    "report": run_report,
 }
 
 
@@ -286,14 +251,19 @@ def main(argv: list[str] | None = None) -> int:
     except MachineError as exc:
         print(f"error: bad machine file: {_one_line(exc)}", file=sys.stderr)
         return 2
+    for text in plausibility_warnings(machine):
+        print(f"warning: {args.machine}: {text}", file=sys.stderr)
     out = args.out if args.out is not None else Path("out") / args.command
     try:
-        lines, files = RUNNERS[args.command](machine, args, parser, out)
+        lines, files, stable = RUNNERS[args.command](machine, args, parser, out)
     except (MachineError, ValueError) as exc:
         print(f"error: {args.command}: {_one_line(exc)}", file=sys.stderr)
         return 2
     print("\n".join(lines))
     print("Wrote " + ", ".join(str(f) for f in files))
+    if args.fail_unstable and not stable:
+        print(f"error: {args.command}: the loop is unstable (--fail-unstable)", file=sys.stderr)
+        return EXIT_UNSTABLE
     return 0
 
 

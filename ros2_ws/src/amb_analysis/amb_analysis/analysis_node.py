@@ -4,13 +4,15 @@ Settings are node parameters (speeds in rpm at this edge); results are written u
 ``output_dir`` only (CSV, JSON, PNG, .rrd) and the response message is a short JSON
 summary naming the files. Services: ``~/compute_campbell``, ``~/compute_unbalance_response``,
 ``~/compute_static_response``, ``~/compute_root_locus``, ``~/compute_eigen_loci``,
-``~/compute_sensitivity``. A failure answers ``success=False`` with the reason.
+``~/compute_sensitivity``, ``~/compute_report`` (the HTML design audit; the operating range
+from ``speed_min_rpm``/``speed_max_rpm``). File names are the library's
+(:func:`amb_analysis.outputs.file_stem`), the same as the command line's. A failure
+answers ``success=False`` with the reason.
 """
 
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -19,11 +21,11 @@ from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 import amb_analysis as aa
-from amb_analysis.rerun_views import recording_to_file
+from amb_analysis.outputs import write_result
+from amb_analysis.units import RPM
 from amb_model.machine import Machine
 from amb_model.node_main import run_node
-
-RPM = math.pi / 30
+from amb_model.plausibility import log_plausibility
 
 PARAMETERS = {
     "machine": ("", "machine description file (YAML, API.md)"),
@@ -50,7 +52,7 @@ class AnalysisNode(Node):
             self.declare_parameter(name, default, ParameterDescriptor(description=text,
                                                                       dynamic_typing=True))
         for name in ("campbell", "unbalance_response", "static_response", "root_locus",
-                     "eigen_loci", "sensitivity"):
+                     "eigen_loci", "sensitivity", "report"):
             self.create_service(Trigger, f"~/compute_{name}", self._handler(name))
 
     def _handler(self, name: str):
@@ -72,6 +74,7 @@ class AnalysisNode(Node):
         if not p["machine"]:
             raise ValueError("machine: no machine file given (parameter 'machine')")
         m = Machine.from_yaml(p["machine"])
+        log_plausibility(m, self.get_logger().warn)
         if int(p["n_modes"]) > 0:
             m = m.with_model(n_modes=int(p["n_modes"]))
         p["m"] = m
@@ -82,17 +85,18 @@ class AnalysisNode(Node):
                                   int(p["n_speeds"])) * RPM
         return p
 
-    def _write(self, result, out: Path, stem: str) -> list[str]:
-        """CSV and JSON first (the numbers survive a failing figure), then PNG and .rrd."""
-        out.mkdir(parents=True, exist_ok=True)
-        files = [result.to_csv(out / f"{stem}.csv"), result.to_json(out / f"{stem}.json"),
-                 result.plot(out / f"{stem}.png")]
-        rec = recording_to_file(out / f"{stem}.rrd", application_id=f"amb_{stem}")
-        try:
-            result.log_to(rec)
-        finally:
-            rec.disconnect()
-        return [str(f) for f in files] + [str(out / f"{stem}.rrd")]
+    def _write(self, result, out: Path, stem: str | None = None) -> list[str]:
+        """CSV and JSON first (the numbers survive a failing figure), then PNG and .rrd,
+        named by :func:`amb_analysis.outputs.file_stem` (``stem`` is not used)."""
+        return [str(f) for f in write_result(result, out)]
+
+    def _report(self, p):
+        from amb_analysis.report import design_report, write_report
+
+        rng = (max(float(p["speed_min_rpm"]), 1.0), float(p["speed_max_rpm"]))
+        rep = design_report(p["m"], rng)
+        return [str(f) for f in write_report(rep, p["out"])], {
+            "stable": rep.stable, "verdicts": {c: v for c, v, _ in rep.verdicts}}
 
     def _campbell(self, p):
         r = aa.campbell(p["m"], p["speeds"])

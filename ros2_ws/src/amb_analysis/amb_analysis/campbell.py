@@ -12,7 +12,14 @@ from amb_model.machine import Machine
 
 from . import arguments, export
 from .closed_loop import closed_loop, with_gain
-from .tracking import mode_kinds, track_modes
+from .tracking import kind_at, mode_kinds, mode_order, track_modes
+from .units import RPM_PER_RAD_S
+
+#: A 1x crossing is a critical speed only if the mode's damping ratio there is below this.
+#: API 684 calls a mode with amplification factor AF < 2.5 critically damped (no separation
+#: margin needed); for one mode AF = 1/(2 zeta) near resonance, so AF 2.5 is zeta 0.2. The
+#: well-damped controller modes of an AMB loop (zeta near 1) cross 1x but are not critical.
+CRITICAL_DAMPING_RATIO = 0.2
 
 
 @dataclass(frozen=True)
@@ -54,6 +61,25 @@ class Campbell:
         """Per speed: every decay rate positive."""
         return np.all(self.decay > 0, axis=1)
 
+    @property
+    def least_decay(self) -> np.ndarray:
+        """Per speed: the smallest decay rate -Re s over the modes [1/s]; > 0 is stable."""
+        return self.decay.min(axis=1)
+
+    @property
+    def least_damped_mode(self) -> int:
+        """Mode (column) with the smallest decay rate anywhere in the sweep."""
+        return int(np.unravel_index(np.argmin(self.decay), self.decay.shape)[1])
+
+    @property
+    def unstable_modes(self) -> list[int]:
+        """Modes (columns) with decay <= 0 at some speed of the sweep."""
+        return [int(j) for j in np.flatnonzero(np.any(self.decay <= 0, axis=0))]
+
+    def kind_at(self, i: int, j: int) -> str:
+        """Kind of mode ``j`` at ``speeds[i]``: "real ..." where it does not oscillate."""
+        return kind_at(self.kind[j], complex(self.eigenvalues[i, j]))
+
     def _crossings(self) -> list[tuple[float, int]]:
         """(speed, column) where a line with Im s > 0 meets Im s = Omega: a sign change of
         Im s - Omega between sweep points (interpolated), or an exact hit at a point.
@@ -77,39 +103,73 @@ class Campbell:
                     out.append((float(speed), j))
         return sorted(out)
 
+    def crossings(self) -> list[dict[str, Any]]:
+        """Every meeting of a forward-whirl line with Im s = Omega: speed [rad/s] and rpm,
+        mode, decay [1/s] and damping ratio there (interpolated), and ``critical``: damping
+        ratio below :data:`CRITICAL_DAMPING_RATIO` (API 684: a heavily damped mode is not
+        a critical speed)."""
+        rows = []
+        for speed, j in self._crossings():
+            s = complex(np.interp(speed, self.speeds, self.eigenvalues[:, j].real),
+                        np.interp(speed, self.speeds, self.eigenvalues[:, j].imag))
+            zeta = -s.real / max(abs(s), 1e-300)
+            rows.append({"speed": speed, "speed_rpm": speed * RPM_PER_RAD_S, "mode": j,
+                         "kind": self.kind[j], "decay": -s.real, "damping_ratio": zeta,
+                         "critical": bool(zeta < CRITICAL_DAMPING_RATIO)})
+        return rows
+
     @property
     def critical_speeds(self) -> np.ndarray:
-        """Speeds [rad/s] where a forward-whirl line meets Im s = Omega (interpolated)."""
-        return np.array([s for s, _ in self._crossings()])
+        """Speeds [rad/s] where a forward-whirl line of a mode with damping ratio below
+        :data:`CRITICAL_DAMPING_RATIO` meets Im s = Omega (interpolated)."""
+        return np.array([r["speed"] for r in self.crossings() if r["critical"]])
 
     @property
     def critical_speed_modes(self) -> np.ndarray:
-        """Column index of the mode behind each of :attr:`critical_speeds`."""
-        return np.array([j for _, j in self._crossings()], dtype=int)
+        """Mode (column) behind each of :attr:`critical_speeds`."""
+        return np.array([r["mode"] for r in self.crossings() if r["critical"]], dtype=int)
+
+    @property
+    def critical_speed_damping(self) -> np.ndarray:
+        """Damping ratio of the mode at each of :attr:`critical_speeds` [-]."""
+        return np.array([r["damping_ratio"] for r in self.crossings() if r["critical"]])
 
     def mode_table(self, at: int = 0) -> list[dict[str, Any]]:
-        """One row per mode at ``speeds[at]``: frequency, decay, damping, kind."""
+        """One row per mode at ``speeds[at]``: frequency, decay, damping, kind (``real``
+        where the eigenvalue does not oscillate at that speed)."""
         s = self.eigenvalues[at]
         return [
             {
-                "mode": j,
-                "kind": self.kind[j],
+                "mode": int(j),
+                "kind": self.kind_at(at, j),
                 "whirl_hz": float(s[j].imag / (2 * np.pi)),
-                "whirl_rpm": float(s[j].imag * 30 / np.pi),
+                "whirl_rpm": float(s[j].imag * RPM_PER_RAD_S),
                 "decay": float(-s[j].real),
                 "damping_ratio": float(self.damping_ratio[at, j]),
             }
-            for j in np.argsort(np.abs(s.imag), kind="stable")
+            for j in mode_order(s)
         ]
 
     def summary(self) -> dict[str, Any]:
+        j = self.least_damped_mode
+        i = int(np.argmin(self.decay[:, j]))
         return {
             "machine": self.machine_name,
-            "speeds_rpm": [float(self.speeds[0] * 30 / np.pi), float(self.speeds[-1] * 30 / np.pi)],
-            "n_modes": int(self.eigenvalues.shape[1]),
             "stable_everywhere": bool(np.all(self.stable)),
+            "stable": self.stable.tolist(),
             "min_decay": float(self.decay.min()),
-            "critical_speeds_rpm": (self.critical_speeds * 30 / np.pi).tolist(),
+            "least_damped": {"mode": j, "kind": self.kind[j], "decay": float(self.decay[i, j]),
+                             "speed_rpm": float(self.speeds[i] * RPM_PER_RAD_S),
+                             "whirl_hz": float(self.whirl_hz[i, j])},
+            "unstable_modes": self.unstable_modes,
+            "speeds_rpm": [float(self.speeds[0] * RPM_PER_RAD_S),
+                           float(self.speeds[-1] * RPM_PER_RAD_S)],
+            "n_modes": int(self.eigenvalues.shape[1]),
+            "critical_damping_ratio": CRITICAL_DAMPING_RATIO,
+            "critical_speeds_rpm": (self.critical_speeds * RPM_PER_RAD_S).tolist(),
+            "critical_speed_modes": self.critical_speed_modes.tolist(),
+            "crossings": [{k: v for k, v in r.items() if k != "speed"}
+                          for r in self.crossings()],
         }
 
     def to_json(self, path: str | Path) -> Path:
@@ -124,7 +184,7 @@ class Campbell:
     def to_csv(self, path: str | Path) -> Path:
         header, cols = export.complex_columns("s", self.eigenvalues)
         return export.write_csv(path, ["speed_rad_s", "speed_rpm", *header],
-                                [self.speeds, self.speeds * 30 / np.pi, *cols])
+                                [self.speeds, self.speeds * RPM_PER_RAD_S, *cols])
 
     def log_to(self, recording=None) -> None:
         """Log whirl and decay per mode on a ``spin_speed_rpm`` timeline (rerun)."""
@@ -171,7 +231,15 @@ class RootLocus:
 
     @property
     def stable(self) -> np.ndarray:
+        """Per gain factor: every eigenvalue has Re s < 0."""
         return self.max_real < 0
+
+    @property
+    def stable_at_unity(self) -> bool | None:
+        """The nominal loop (gain 1) stable? ``None`` when 1 is outside the gain range."""
+        if not self.gains[0] <= 1.0 <= self.gains[-1]:
+            return None
+        return bool(np.interp(1.0, self.gains, self.max_real) < 0)
 
     def stability_limits(self) -> np.ndarray:
         """Gain factors where the loop changes between stable and unstable (interpolated)."""
@@ -185,11 +253,11 @@ class RootLocus:
     def summary(self) -> dict[str, Any]:
         return {
             "machine": self.machine_name,
-            "speed_rpm": self.speed * 30 / np.pi,
+            "stable_at_unity": self.stable_at_unity,
+            "stable": self.stable.tolist(),
+            "speed_rpm": self.speed * RPM_PER_RAD_S,
             "gains": [float(self.gains[0]), float(self.gains[-1])],
             "stability_limits": self.stability_limits().tolist(),
-            "stable_at_unity": bool(np.interp(1.0, self.gains, self.max_real) < 0)
-            if self.gains[0] <= 1.0 <= self.gains[-1] else None,
         }
 
     def to_json(self, path: str | Path) -> Path:
@@ -217,20 +285,21 @@ def _sweep(machine: Machine, speeds, progress=None):
     modes = track_modes(loop.A0, loop.A1, speeds, loop.controller_states,
                         n_velocity=loop.plant.n_modes, scaling=loop.scaling,
                         progress=progress)
-    kinds = mode_kinds(modes.eigenvalues, modes.controller_share)
-    return speeds, modes, kinds
+    order = mode_order(modes.eigenvalues[0])  # mode numbers: see tracking.mode_order
+    eig, share = modes.eigenvalues[:, order], modes.controller_share[:, order]
+    return speeds, eig, share, mode_kinds(eig, share)
 
 
 def campbell(machine: Machine, speeds, progress=None) -> Campbell:
     """Campbell diagram of the closed loop over ``speeds`` [rad/s] (sorted ascending)."""
-    speeds, modes, kinds = _sweep(machine, speeds, progress)
-    return Campbell(speeds, modes.eigenvalues, kinds, modes.controller_share, machine.name)
+    speeds, eig, share, kinds = _sweep(machine, speeds, progress)
+    return Campbell(speeds, eig, kinds, share, machine.name)
 
 
 def eigen_loci(machine: Machine, speeds, progress=None) -> EigenLoci:
     """Velocity eigen loci over ``speeds`` [rad/s]: Campbell data for Im s vs Re s plots."""
-    speeds, modes, kinds = _sweep(machine, speeds, progress)
-    return EigenLoci(speeds, modes.eigenvalues, kinds, modes.controller_share, machine.name)
+    speeds, eig, share, kinds = _sweep(machine, speeds, progress)
+    return EigenLoci(speeds, eig, kinds, share, machine.name)
 
 
 def root_locus(machine: Machine, speed: float, gains, progress=None) -> RootLocus:
@@ -243,6 +312,10 @@ def root_locus(machine: Machine, speed: float, gains, progress=None) -> RootLocu
     base = zero.A(speed)
     modes = track_modes(base, one.A(speed) - base, gains, one.controller_states,
                         n_velocity=one.plant.n_modes, scaling=one.scaling, progress=progress)
-    return RootLocus(gains, modes.eigenvalues, mode_kinds(modes.eigenvalues,
-                                                          modes.controller_share),
-                     float(speed), machine.name)
+    # number the modes at unity gain (the nominal loop), as the Campbell diagram does
+    g1 = float(np.clip(1.0, gains[0], gains[-1]))
+    ref = np.array([np.interp(g1, gains, c.real) + 1j * np.interp(g1, gains, c.imag)
+                    for c in modes.eigenvalues.T])
+    order = mode_order(ref)
+    eig, share = modes.eigenvalues[:, order], modes.controller_share[:, order]
+    return RootLocus(gains, eig, mode_kinds(eig, share), float(speed), machine.name)

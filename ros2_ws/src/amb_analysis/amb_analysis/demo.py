@@ -15,22 +15,18 @@ from pathlib import Path
 import numpy as np
 
 from amb_model.machine import Machine, MachineError
+from amb_model.plausibility import plausibility_warnings
+from amb_model.rotor_properties import rotor_mass
 
-from .__main__ import RPM, critical_speed_lines, mode_table, stability_verdict
 from .campbell import campbell
 from .eigen import eigenvalues
 from .sensitivity import sensitivity
+from .tables import critical_speed_lines, mode_table, stability_verdict
+from .units import RPM
 
 SPEEDS_RPM = np.linspace(0.0, 20000.0, 41)
 FREQUENCIES_HZ = np.logspace(0.0, np.log10(5000.0), 1500)
 N_FREQUENCIES = 6  # natural frequencies listed
-
-
-def rotor_mass(machine: Machine) -> float:
-    """Shaft elements plus concentrated masses [kg]."""
-    shaft = sum(np.pi / 4 * (e.od**2 - e.id**2) * e.length * machine.materials[e.material].rho
-                for e in machine.rotor.elements)
-    return float(shaft + sum(m.m for m in machine.rotor.masses))
 
 
 def natural_frequencies_hz(machine: Machine) -> tuple[np.ndarray, int]:
@@ -69,23 +65,25 @@ def summarise(machine: Machine) -> list[str]:
         _frequencies("  on passive supports"
                      + (" (none: same as free-free)" if not machine.supports else ""), machine),
     ]
+    lines += [f"  warning: {text}" for text in plausibility_warnings(machine)]
     if not machine.magnetic_bearings:
         return lines
     result = campbell(machine, SPEEDS_RPM * RPM)
     rows = result.mode_table(0)
     mech = [r for r in rows if "controller" not in r["kind"]][:8]
     ctrl = [r for r in rows if "controller" in r["kind"]]
-    lines += ["  closed loop at rest (lowest mechanical modes):",
+    lines += ["  " + stability_verdict(result),
+              "  closed loop at rest (lowest mechanical modes):",
               "    " + mode_table(mech).replace("\n", "\n    ")]
     if ctrl:
         slowest = min(r["decay"] for r in ctrl)
         lines.append(f"    + {len(ctrl)} controller modes, slowest decay {slowest:.3g} 1/s")
-    lines += ["  " + stability_verdict(result), "  " + critical_speed_lines(result)]
+    lines += ["  " + critical_speed_lines(result)]
     for b in machine.magnetic_bearings:
         s = sensitivity(machine, b.name, FREQUENCIES_HZ)
-        lines.append(f"  sensitivity {b.name}.x at rest: peak {s.peak:.2f} "
-                     f"({20 * np.log10(s.peak):.1f} dB) at {s.peak_frequency_hz:.0f} Hz, "
-                     f"zone {s.zone}")
+        zone = f"zone {s.zone}" if s.stable else "unstable loop: no ISO 14839-3 zone"
+        lines.append(f"  sensitivity {b.name}.x at rest: {zone}, peak {s.peak:.2f} "
+                     f"({20 * np.log10(s.peak):.1f} dB) at {s.peak_frequency_hz:.0f} Hz")
     return lines
 
 

@@ -4,6 +4,9 @@ Each function builds its own :class:`matplotlib.figure.Figure` (no pyplot, no gl
 state), writes ``path`` and returns it as a :class:`~pathlib.Path`. Conventions of a
 rotordynamics report: whirl in Hz against speed in rpm, forward whirl solid, backward
 dashed, controller modes grey, decay rate ``-Re s`` positive = stable.
+
+Whatever the axis limits, every figure of eigenvalues shows the least-damped mode and any
+unstable one (the axes grow to hold them), on linear axes; legends sit outside the data.
 """
 
 from __future__ import annotations
@@ -14,8 +17,11 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
-RPM_PER_RAD_S = 30.0 / np.pi
+from .iso14839 import SENSITIVITY_ZONES, UNSTABLE
+from .units import RPM_PER_RAD_S
+
 DPI = 150
 _COLOURS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2",
             "#bcbd22", "#17becf"]
@@ -38,6 +44,7 @@ def _save(fig: Figure, path: str | Path) -> Path:
     return path
 
 
+
 def _default_max_whirl_hz(result) -> float:
     """Three times the top spin frequency, and at least the first mechanical modes."""
     top = float(np.max(np.abs(result.speeds))) / (2 * np.pi)
@@ -47,9 +54,15 @@ def _default_max_whirl_hz(result) -> float:
     return max(3.0 * top, floor, 1.0)
 
 
+def _must_show(result) -> list[int]:
+    """The least-damped mode and every mode unstable somewhere in the sweep."""
+    return sorted({result.least_damped_mode, *result.unstable_modes})
+
+
 def _shown_modes(result, max_whirl_hz: float) -> list[int]:
+    must = set(_must_show(result))
     return [j for j in range(len(result.kind))
-            if np.min(np.abs(result.whirl_hz[:, j])) <= max_whirl_hz]
+            if np.min(np.abs(result.whirl_hz[:, j])) <= max_whirl_hz or j in must]
 
 
 def _mode_style(kind: str, colour_index: int) -> dict:
@@ -62,153 +75,284 @@ def _mode_style(kind: str, colour_index: int) -> dict:
 
 
 def _mode_label(result, j: int) -> str:
-    kind = result.kind[j]
-    f0 = abs(result.whirl_hz[0, j])
-    direction = {"forward": "FW", "backward": "BW", "real": "real"}[kind.split()[0]]
-    return f"{direction} {f0:.0f} Hz (mode {j})"
+    """``FW 48 Hz (mode 3)``; a mode that does not oscillate at the first speed is
+    ``real, decay 123 1/s (mode 3)``."""
+    kind = result.kind_at(0, j)
+    if kind.startswith("real"):
+        return f"real, decay {result.decay[0, j]:.3g} 1/s (mode {j})"
+    direction = {"forward": "FW", "backward": "BW"}[kind.split()[0]]
+    return f"{direction} {abs(result.whirl_hz[0, j]):.0f} Hz (mode {j})"
 
 
-def _legend(ax, handles_controller: bool, **kw) -> None:
-    handles, labels = ax.get_legend_handles_labels()
-    if handles_controller:
-        from matplotlib.lines import Line2D
+def _outside_legend(ax, handles, labels, **kw) -> None:
+    """Legend to the right of the axes, never over the data."""
+    ax.legend(handles, labels, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+              borderaxespad=0.0, **kw)
 
-        handles.append(Line2D([], [], color=_CONTROLLER, linewidth=0.9))
-        labels.append("controller modes")
-    ax.legend(handles, labels, fontsize=7, **kw)
+
+def _controller_handle() -> Line2D:
+    return Line2D([], [], color=_CONTROLLER, linewidth=0.9)
 
 
 def plot_campbell(result, path: str | Path, max_whirl_hz: float | None = None) -> Path:
-    """Campbell diagram (|Im s| / 2 pi against rpm, 1x line, critical speeds) above the
-    decay rates -Re s on a symlog axis."""
+    """Campbell diagram (|Im s| / 2 pi against rpm, 1x line, numbered critical speeds of
+    the modes below the critical damping ratio) above the decay rates -Re s on a linear
+    axis that always holds the least decay (negative: unstable, shaded). The whirl axis
+    grows past ``max_whirl_hz`` to hold the least-damped mode and any unstable one."""
     limit = _default_max_whirl_hz(result) if max_whirl_hz is None else float(max_whirl_hz)
     rpm = result.speeds * RPM_PER_RAD_S
-    fig, axes = _figure(8.0, 8.0, 2, 1, sharex=True, height_ratios=[3, 2])
-    ax, dax = axes[0, 0], axes[1, 0]
     shown = _shown_modes(result, limit)
-    colour_index = {}
+    must = _must_show(result)
+    normal = [j for j in shown if np.min(np.abs(result.whirl_hz[:, j])) <= limit]
+    highest = max((float(np.abs(result.whirl_hz[:, j]).max()) for j in normal), default=0.0)
+    top = min(limit, max(1.45 * highest, 1.1 * rpm[-1] / 60.0, 1.0))
+    # a must-show mode far above the others gets a band of its own above the diagram
+    # (a broken axis) instead of squashing the critical-speed region
+    far = [j for j in must if np.min(np.abs(result.whirl_hz[:, j])) > top]
+    near_top = max((float(np.abs(result.whirl_hz[:, j]).max()) for j in must if j not in far),
+                   default=0.0)
+    top = max(top, 1.08 * near_top)
+    if far:
+        fig, axes = _figure(10.0, 9.5, 3, 1, sharex=True, height_ratios=[1, 3, 2])
+        fax, ax, dax = axes[0, 0], axes[1, 0], axes[2, 0]
+    else:
+        fig, axes = _figure(10.0, 8.5, 2, 1, sharex=True, height_ratios=[3, 2])
+        fax, ax, dax = None, axes[0, 0], axes[1, 0]
+    colour_index: dict[float, int] = {}
+    handles, labels = [], []
     for j in shown:
         kind = result.kind[j]
+        key = round(abs(result.whirl_hz[0, j]), 0)
         if "controller" not in kind:
             # forward and backward of one shape share a colour: pair them by rest frequency
-            key = round(abs(result.whirl_hz[0, j]), 0)
             colour_index.setdefault(key, len(colour_index))
-        style = _mode_style(kind, colour_index.get(round(abs(result.whirl_hz[0, j]), 0), 0))
-        label = None if "controller" in kind else _mode_label(result, j)
-        ax.plot(rpm, np.abs(result.whirl_hz[:, j]), label=label, **style)
+        style = _mode_style(kind, colour_index.get(key, 0))
+        (line,) = ax.plot(rpm, np.abs(result.whirl_hz[:, j]), **style)
+        if fax is not None and j in far:
+            fax.plot(rpm, np.abs(result.whirl_hz[:, j]), **style)
         dax.plot(rpm, result.decay[:, j], **style)
-    ax.plot(rpm, rpm / 60.0, color="k", linewidth=1.0, linestyle=":", label="1x")
-    crit = result.critical_speeds * RPM_PER_RAD_S
-    if crit.size:
-        ax.plot(crit, crit / 60.0, "o", color="#d62728", markersize=7, markerfacecolor="none",
-                markeredgewidth=1.8, label="critical speeds")
-        for c in crit:
-            ax.annotate(f"{c:.0f} rpm", (c, c / 60.0), xytext=(6, -12),
-                        textcoords="offset points", fontsize=8, color="#d62728")
-    highest = max((float(np.abs(result.whirl_hz[:, j]).max()) for j in shown), default=0.0)
-    ax.set_ylim(0, min(limit, max(1.45 * highest, 1.1 * rpm[-1] / 60.0, 1.0)))
+        if "controller" not in kind:
+            handles.append(line)
+            labels.append(_mode_label(result, j))
+    if any("controller" in result.kind[j] for j in shown):
+        handles.append(_controller_handle())
+        labels.append("controller modes")
+    (one_x,) = ax.plot(rpm, rpm / 60.0, color="k", linewidth=1.0, linestyle=":")
+    handles.append(one_x)
+    labels.append("1x")
+    # the least-damped mode, wherever it is
+    j0 = result.least_damped_mode
+    i0 = int(np.argmin(result.decay[:, j0]))
+    (ld,) = (fax if j0 in far else ax).plot(rpm[i0], abs(result.whirl_hz[i0, j0]), "X",
+                                            color="#a02020", markersize=8, zorder=5)
+    handles.append(ld)
+    labels.append(f"least damped: mode {j0}, decay {result.decay[i0, j0]:.3g} 1/s "
+                  f"at {rpm[i0]:.0f} rpm")
+    crossings = result.crossings()
+    crit = [r for r in crossings if r["critical"]]
+    for n, r in enumerate(crit, start=1):
+        c = r["speed_rpm"]
+        (mk,) = ax.plot(c, c / 60.0, "o", color="#d62728", markersize=7,
+                        markerfacecolor="none", markeredgewidth=1.8, zorder=4)
+        # numbers alternate above and below the 1x line: neighbours never share a side
+        ax.annotate(str(n), (c, c / 60.0), xytext=(-12, 6) if n % 2 else (6, -12),
+                    textcoords="offset points", fontsize=8, color="#d62728",
+                    fontweight="bold")
+        handles.append(mk)
+        labels.append(f"{n}: {c:.0f} rpm, mode {r['mode']}, ζ {r['damping_ratio']:.3f}")
+    from .campbell import CRITICAL_DAMPING_RATIO
+
+    skipped = len(crossings) - len(crit)
+    if skipped:
+        handles.append(Line2D([], [], linestyle="none"))
+        labels.append(f"({skipped} crossing(s) with ζ ≥ {CRITICAL_DAMPING_RATIO:g}:\n"
+                      " well damped, not critical, API 684)")
+    ax.set_ylim(0, top)
     ax.set_xlim(rpm[0], rpm[-1])
     ax.set_ylabel("whirl frequency |Im s| / 2π [Hz]")
-    ax.set_title(f"Campbell diagram, {result.machine_name}: forward solid, backward dashed")
+    verdict = "STABLE" if np.all(result.stable) else (
+        f"UNSTABLE (modes {', '.join(map(str, result.unstable_modes))})")
+    title = (f"Campbell diagram, {result.machine_name}: {verdict}\nforward solid, "
+             f"backward dashed; critical speeds: 1x crossings with ζ < "
+             f"{CRITICAL_DAMPING_RATIO:g}")
+    if fax is not None:
+        w = np.abs(result.whirl_hz[:, far])
+        span = max(float(w.max() - w.min()), 0.02 * float(w.max()))
+        fax.set_ylim(float(w.min()) - 0.3 * span, float(w.max()) + 0.3 * span)
+        fax.set_title(title + "\n(top band: least-damped/unstable modes far above, "
+                      "broken axis)", fontsize=10)
+        fax.grid(True, alpha=0.3)
+        fax.set_ylabel("[Hz]")
+    else:
+        ax.set_title(title, fontsize=10)
     ax.grid(True, alpha=0.3)
-    _legend(ax, any("controller" in result.kind[j] for j in shown), loc="upper left", ncol=2)
-    dax.set_yscale("symlog", linthresh=10.0)
+    _outside_legend(ax, handles, labels)
+    # decay: linear, scaled to the mechanical modes, always holding the least decay
+    mech = [j for j in shown if "controller" not in result.kind[j]] or shown
+    lo = float(result.decay[:, shown].min())
+    hi = float(result.decay[:, mech].max())
+    hi = max(hi, 0.0) * 1.1 or 1.0
+    bottom = min(lo - 0.08 * (hi - lo), -0.06 * hi)
+    dax.set_ylim(bottom, hi)
     dax.axhline(0.0, color="k", linewidth=0.8)
-    lo = float(result.decay[:, shown].min()) if shown else 0.0
-    hi = float(result.decay[:, shown].max()) if shown else 10.0
-    bottom = 3.0 * lo if lo < 0 else -5.0
-    dax.set_ylim(bottom, 2.0 * max(hi, 10.0))
     dax.axhspan(bottom, 0, color="#f9d0d0", alpha=0.6, zorder=0)
-    dax.text(0.99, 0.03, "unstable", transform=dax.transAxes, ha="right", fontsize=8,
-             color="#a02020")
+    dax.plot(rpm[i0], result.decay[i0, j0], "X", color="#a02020", markersize=8, zorder=5)
+    dax.annotate(f"least decay {result.decay[i0, j0]:.3g} 1/s (mode {j0})",
+                 (rpm[i0], result.decay[i0, j0]), xytext=(8, 8), textcoords="offset points",
+                 fontsize=8, color="#a02020")
+    dax.text(0.99, 0.03, "unstable (decay < 0)", transform=dax.transAxes, ha="right",
+             fontsize=8, color="#a02020")
+    off = [j for j in shown if result.decay[:, j].min() > hi]
+    note = (f"; {len(off)} controller/heavily damped modes above the axis (up to "
+            f"{result.decay[:, off].max():.3g} 1/s)" if off else "")
     dax.set_ylabel("decay rate −Re s [1/s]")
     dax.set_xlabel("spin speed [rpm]")
-    dax.set_title("Decay rate (symlog scale: linear below 10 1/s, so the heavily damped "
-                  "controller modes do not squash the rest)", fontsize=9)
-    dax.grid(True, which="both", alpha=0.3)
+    dax.set_title("Decay rate, linear" + note, fontsize=9)
+    dax.grid(True, alpha=0.3)
     return _save(fig, path)
 
 
-def _s_plane(ax, note: str) -> None:
-    ax.set_xscale("symlog", linthresh=10.0)
-    ax.axvline(0.0, color="k", linewidth=1.2)
+def _s_plane(ax, title: str) -> None:
+    """Linear s-plane axes: Re s = 0 line and the unstable half-plane shaded."""
     xmin, xmax = ax.get_xlim()
-    ax.axvspan(0.0, max(xmax, 10.0), color="#f9d0d0", alpha=0.5, zorder=0)
-    ax.set_xlim(xmin, max(xmax, 10.0))
-    ax.text(0.99, 0.02, "Re s > 0: unstable", transform=ax.transAxes, ha="right",
-            fontsize=8, color="#a02020")
-    ax.set_xlabel(f"Re s [1/s] ({note})")
+    ax.axvline(0.0, color="k", linewidth=1.2)
+    if xmax > 0:
+        ax.axvspan(0.0, xmax, color="#f9d0d0", alpha=0.5, zorder=0)
+    ax.set_xlim(xmin, xmax)
+    ax.set_xlabel("Re s [1/s]")
     ax.set_ylabel("Im s / 2π [Hz]")
-    ax.grid(True, which="both", alpha=0.3)
+    ax.set_title(title, fontsize=9)
+    ax.grid(True, alpha=0.3)
+
+
+def _zoom_modes(eigenvalues: np.ndarray, kinds, must: list[int]) -> list[int]:
+    """Lightly damped mechanical modes (median damping ratio below the critical one) and
+    the modes that must show: the rigid-body and flexible region of the paper's Fig. 5."""
+    from .campbell import CRITICAL_DAMPING_RATIO
+
+    zeta = -eigenvalues.real / np.maximum(np.abs(eigenvalues), 1e-300)
+    light = [j for j, k in enumerate(kinds) if "controller" not in k
+             and np.median(zeta[:, j]) < CRITICAL_DAMPING_RATIO]
+    return sorted(set(light) | set(must))
+
+
+def _limits(values: np.ndarray, pad: float = 0.08, include_zero: bool = True):
+    lo, hi = float(values.min()), float(values.max())
+    if include_zero:
+        lo, hi = min(lo, 0.0), max(hi, 0.0)
+    span = hi - lo or max(abs(hi), 1.0)
+    return lo - pad * span, hi + pad * span
+
+
+def _loci_panels(fig, axes, eigenvalues, kinds, colour_values, cmap, norm, must, shown,
+                 zoom_limit_hz: float, label_modes=True):
+    """Full view (every shown mode, the must-show ones included) and a zoom on the lightly
+    damped mechanical modes whose whirl starts below ``zoom_limit_hz``, both linear;
+    returns the scatter and the zoomed modes."""
+    full, zoom = axes
+    low = np.abs(eigenvalues.imag).min(axis=0) / (2 * np.pi) <= zoom_limit_hz
+    zoom_modes = [j for j in _zoom_modes(eigenvalues, kinds, []) if j in shown and low[j]] \
+        or must
+    scatter = None
+    for ax in (full, zoom):
+        for j in shown if ax is full else zoom_modes:
+            s = eigenvalues[:, j]
+            kind = kinds[j]
+            colour = _CONTROLLER if "controller" in kind else "#404040"
+            ax.plot(s.real, s.imag / (2 * np.pi), linewidth=0.8, alpha=0.8, color=colour,
+                    linestyle="--" if kind.startswith("backward") else "-")
+            scatter = ax.scatter(s.real, s.imag / (2 * np.pi), c=colour_values, cmap=cmap,
+                                 norm=norm, s=12, zorder=3, edgecolors="none")
+            if label_modes and ("controller" not in kind or j in must):
+                k = int(np.argmax(s.real))
+                ax.annotate(f"{j}", (s.real[k], s.imag[k] / (2 * np.pi)), xytext=(3, 3),
+                            textcoords="offset points", fontsize=7)
+        for j in must:
+            s = eigenvalues[:, j]
+            k = int(np.argmax(s.real))
+            ax.plot(s.real[k], s.imag[k] / (2 * np.pi), "X", color="#a02020", markersize=8,
+                    zorder=5)
+    sel = eigenvalues[:, shown]
+    full.set_xlim(*_limits(sel.real))
+    full.set_ylim(*_limits(sel.imag / (2 * np.pi)))
+    zs = eigenvalues[:, zoom_modes]
+    x0, x1 = _limits(zs.real, pad=0.15)
+    x1 = max(x1, 0.1 * abs(x0))  # always some of the unstable half-plane
+    zoom.set_xlim(x0, x1)
+    zoom.set_ylim(*_limits(zs.imag / (2 * np.pi), pad=0.08))
+    return scatter, zoom_modes
 
 
 def plot_eigen_loci(result, path: str | Path, max_whirl_hz: float | None = None) -> Path:
-    """Velocity eigen loci: Im s / 2 pi against Re s per mode, spin speed by colour."""
+    """Velocity eigen loci: Im s / 2 pi against Re s per mode, spin speed by colour, on
+    linear axes: every shown mode on the left, a zoom on the lightly damped (rigid-body
+    and flexible) modes on the right (the paper's Fig. 5 layout). X marks the least-damped
+    point of the least-damped mode and of any unstable one."""
     limit = _default_max_whirl_hz(result) if max_whirl_hz is None else float(max_whirl_hz)
     rpm = result.speeds * RPM_PER_RAD_S
-    fig, axes = _figure(8.0, 6.5)
-    ax = axes[0, 0]
+    fig, axes = _figure(12.0, 6.0, 1, 2)
     norm = Normalize(rpm.min(), rpm.max() if rpm.max() > rpm.min() else rpm.min() + 1)
-    scatter = None
     shown = _shown_modes(result, limit)
-    for j in shown:
-        s = result.eigenvalues[:, j]
-        kind = result.kind[j]
-        style = _mode_style(kind, j)
-        style["color"] = _CONTROLLER if "controller" in kind else "#404040"
-        ax.plot(s.real, s.imag / (2 * np.pi), linewidth=0.8, alpha=0.8,
-                linestyle=style["linestyle"], color=style["color"])
-        scatter = ax.scatter(s.real, s.imag / (2 * np.pi), c=rpm, cmap="viridis", norm=norm,
-                             s=14, zorder=3, edgecolors="none")
-        if "controller" not in kind:
-            ax.annotate(f"mode {j}", (s.real[0], s.imag[0] / (2 * np.pi)), xytext=(4, 4),
-                        textcoords="offset points", fontsize=7)
-    top = max((float(np.abs(result.whirl_hz[:, j]).max()) for j in shown), default=limit)
-    ax.set_ylim(-1.15 * top, 1.15 * top)
-    _s_plane(ax, "symlog")
-    ax.set_title(f"Velocity eigen loci, {result.machine_name}: "
-                 f"{rpm[0]:.0f}–{rpm[-1]:.0f} rpm, Im s > 0 forward whirl")
+    must = _must_show(result)
+    scatter, _ = _loci_panels(fig, (axes[0, 0], axes[0, 1]), result.eigenvalues, result.kind,
+                              rpm, "viridis", norm, must, shown, limit)
+    verdict = "stable" if np.all(result.stable) else "UNSTABLE"
+    _s_plane(axes[0, 0], f"Velocity eigen loci, {result.machine_name}, {rpm[0]:.0f}–"
+                         f"{rpm[-1]:.0f} rpm ({verdict}); Im s > 0 forward; numbers: modes")
+    _s_plane(axes[0, 1], "Zoom: lightly damped mechanical modes (X: least-damped / unstable)")
     if scatter is not None:
-        fig.colorbar(scatter, ax=ax, label="spin speed [rpm]")
+        fig.colorbar(scatter, ax=axes[0, 1], label="spin speed [rpm]")
     return _save(fig, path)
 
 
 def plot_root_locus(result, path: str | Path) -> Path:
-    """Root locus against the loop-gain factor (s-plane, unity gain marked) and max Re s
-    against the factor with the stability limits annotated."""
+    """Root locus against the loop-gain factor on linear axes (every mode, and a zoom on
+    the lightly damped ones; unity gain starred) and max Re s against the factor with the
+    stability limits annotated."""
     g = result.gains
-    fig, axes = _figure(8.0, 9.0, 2, 1, height_ratios=[3, 2])
-    ax, max_ax = axes[0, 0], axes[1, 0]
+    fig = Figure(figsize=(12.0, 9.0), layout="constrained")
+    FigureCanvasAgg(fig)
+    grid = fig.add_gridspec(2, 2, height_ratios=[3, 2])
+    full, zoom = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1])
+    max_ax = fig.add_subplot(grid[1, :])
     norm = Normalize(g.min(), g.max() if g.max() > g.min() else g.min() + 1)
     whirl = np.abs(result.eigenvalues.imag) / (2 * np.pi)
     mech = [j for j, k in enumerate(result.kind) if "controller" not in k]
     limit = 1.3 * float(np.sort(whirl[:, mech].min(axis=0))[min(5, len(mech) - 1)]) if mech \
         else float(whirl.max())
-    scatter = None
+    decay = -result.eigenvalues.real
+    least = int(np.unravel_index(np.argmin(decay), decay.shape)[1])
     unity = g[0] <= 1.0 <= g[-1]
-    for j, kind in enumerate(result.kind):
-        s = result.eigenvalues[:, j]
-        if whirl[:, j].min() > limit:
-            continue
-        colour = _CONTROLLER if "controller" in kind else "#404040"
-        ax.plot(s.real, s.imag / (2 * np.pi), color=colour, linewidth=0.8)
-        scatter = ax.scatter(s.real, s.imag / (2 * np.pi), c=g, cmap="plasma", norm=norm, s=12,
-                             zorder=3, edgecolors="none")
-        if unity:
-            s1 = np.interp(1.0, g, s.real) + 1j * np.interp(1.0, g, s.imag)
-            ax.plot(s1.real, s1.imag / (2 * np.pi), "*", color="k", markersize=9, zorder=4,
-                    label="unity gain" if j == 0 else None)
-    ax.set_ylim(-limit, limit)
-    _s_plane(ax, "symlog")
-    ax.set_title(f"Root locus, {result.machine_name} at {result.speed * RPM_PER_RAD_S:.0f} rpm: "
-                 f"loop gain × {g[0]:g} … {g[-1]:g}")
+    at1 = None
     if unity:
-        ax.legend(fontsize=8, loc="upper left")
+        at1 = np.array([np.interp(1.0, g, c.real) + 1j * np.interp(1.0, g, c.imag)
+                        for c in result.eigenvalues.T])
+        must = sorted({int(np.argmax(at1.real)), least})
+    else:
+        must = [least]
+    shown = sorted({j for j in range(len(result.kind)) if whirl[:, j].min() <= limit}
+                   | set(must))
+    scatter, zoom_modes = _loci_panels(fig, (full, zoom), result.eigenvalues, result.kind, g,
+                                       "plasma", norm, must, shown, limit)
+    if at1 is not None:
+        for ax, modes in ((full, shown), (zoom, zoom_modes)):
+            ax.plot(at1[modes].real, at1[modes].imag / (2 * np.pi), "*", color="k",
+                    markersize=9, zorder=4, label="unity gain")
+            if ax is full:
+                ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.12))
+    verdict = {True: "stable at unity gain", False: "UNSTABLE at unity gain",
+               None: "unity gain outside the range"}[result.stable_at_unity]
+    _s_plane(full, f"Root locus, {result.machine_name} at {result.speed * RPM_PER_RAD_S:.0f}"
+                   f" rpm: loop gain × {g[0]:g} … {g[-1]:g} ({verdict})")
+    _s_plane(zoom, "Zoom: lightly damped modes (X: least-damped)")
     if scatter is not None:
-        fig.colorbar(scatter, ax=ax, label="loop gain factor")
+        fig.colorbar(scatter, ax=zoom, label="loop gain factor")
     max_ax.plot(g, result.max_real, color="#d62728", linewidth=1.6)
     max_ax.axhline(0.0, color="k", linewidth=0.8)
-    max_ax.set_yscale("symlog", linthresh=10.0)
+    lo, hi = _limits(result.max_real)
+    max_ax.set_ylim(lo, hi)
+    if hi > 0:
+        max_ax.axhspan(0.0, hi, color="#f9d0d0", alpha=0.5, zorder=0)
     for lim in result.stability_limits():
         max_ax.axvline(lim, color="#d62728", linestyle="--", linewidth=1.0)
         max_ax.annotate(f"stability limit\ngain × {lim:.3g}", (lim, 0.0), xytext=(5, 12),
@@ -217,44 +361,79 @@ def plot_root_locus(result, path: str | Path) -> Path:
         max_ax.axvline(1.0, color="k", linestyle=":", linewidth=1.0)
         max_ax.annotate("unity gain", (1.0, 0.0), xytext=(5, -22), textcoords="offset points",
                         fontsize=8)
+    max_ax.set_xlim(g[0], g[-1])
     max_ax.set_xlabel("loop gain factor [-]")
-    max_ax.set_ylabel("max Re s [1/s] (symlog)")
-    max_ax.set_title("Largest real part: below 0 the loop is stable", fontsize=9)
-    max_ax.grid(True, which="both", alpha=0.3)
+    max_ax.set_ylabel("max Re s [1/s]")
+    max_ax.set_title("Largest real part: below 0 the loop is stable (shaded: unstable)",
+                     fontsize=9)
+    max_ax.grid(True, alpha=0.3)
     return _save(fig, path)
 
 
+def _shade_unstable(ax, rpm: np.ndarray, stable: np.ndarray, label: bool) -> None:
+    bad = ~np.asarray(stable, dtype=bool)
+    if not bad.any():
+        return
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(int), [0]])))
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        ax.axvspan(rpm[a], rpm[b - 1], color="#f9d0d0", alpha=0.7, zorder=0,
+                   label="loop unstable" if label and a == edges[0] else None)
+
+
 def plot_unbalance_response(result, path: str | Path, critical_speeds_rpm=None) -> Path:
-    """Unbalance response amplitude |Z| (log scale) per node against rpm, control current
-    amplitude per bearing below; ``critical_speeds_rpm`` drawn as vertical lines."""
+    """Unbalance response: 0-peak amplitude |Z| (orbit radius, log scale) per node with
+    each bearing's auxiliary-bearing clearance drawn, the phase of Z [deg], and the
+    control current amplitude per bearing, against rpm. Speeds where the loop is unstable
+    are shaded (the response there is formal). ``critical_speeds_rpm`` drawn as lines."""
     rpm = result.speeds * RPM_PER_RAD_S
-    fig, axes = _figure(8.0, 7.5, 2, 1, sharex=True, height_ratios=[3, 2])
-    ax, iax = axes[0, 0], axes[1, 0]
+    fig, axes = _figure(10.0, 9.5, 3, 1, sharex=True, height_ratios=[3, 2, 2])
+    ax, pax, iax = axes[0, 0], axes[1, 0], axes[2, 0]
     positive = rpm > 0 if np.any(rpm > 0) else np.ones_like(rpm, dtype=bool)
+    stable = result.stable
     for j, node in enumerate(result.nodes):
-        ax.semilogy(rpm[positive], result.amplitude[positive, j] * 1e6,
-                    color=_COLOURS[j % len(_COLOURS)], linestyle=_DASHES[j % len(_DASHES)],
-                    linewidth=1.5, label=f"node {node}")
+        style = {"color": _COLOURS[j % len(_COLOURS)], "linestyle": _DASHES[j % len(_DASHES)],
+                 "linewidth": 1.5}
+        ax.semilogy(rpm[positive], result.amplitude[positive, j] * 1e6, label=f"node {node}",
+                    **style)
+        pax.plot(rpm[positive], result.phase_deg[positive, j], **style)
     for j, name in enumerate(result.bearings):
         iax.plot(rpm, np.abs(result.current[:, j]), color=_COLOURS[j % len(_COLOURS)],
                  linestyle=_DASHES[j % len(_DASHES)], linewidth=1.5, label=f"bearing {name}")
     for peak in result.peaks():
         ax.plot(peak["speed_rpm"], peak["amplitude_m"] * 1e6, "v", color="k", markersize=5)
+    amp = result.amplitude[positive] * 1e6
+    finite = amp[np.isfinite(amp) & (amp > 0)]
+    lo = float(finite.min()) if finite.size else 1e-3
+    hi = float(finite.max()) if finite.size else 1.0
+    for k, (name, c) in enumerate(zip(result.bearings, result.clearances, strict=False)):
+        if c is None:
+            continue
+        ax.axhline(c * 1e6, color="#7f0000", linestyle=_DASHES[k % len(_DASHES)],
+                   linewidth=1.2, label=f"clearance {name}: {c * 1e6:.0f} µm")
+        hi = max(hi, c * 1e6)
+    ax.set_ylim(lo / 2.0, hi * 2.0)
     for c in np.atleast_1d(critical_speeds_rpm if critical_speeds_rpm is not None else []):
-        for a in (ax, iax):
+        for a in (ax, pax, iax):
             a.axvline(c, color="#d62728", linestyle="--", linewidth=0.9)
         ax.annotate(f"{c:.0f} rpm", (c, 1.0), xycoords=("data", "axes fraction"),
                     xytext=(3, -12), textcoords="offset points", fontsize=8, color="#d62728")
-    ax.set_ylabel("amplitude |Z| [µm]")
-    ax.set_title(f"Unbalance response, {result.machine_name} (▼ peak per node)")
+    for k, a in enumerate((ax, pax, iax)):
+        _shade_unstable(a, rpm, stable, label=k == 0)
+    verdict = "stable at every speed" if np.all(stable) else "UNSTABLE at shaded speeds"
+    ax.set_ylabel("amplitude |Z|, 0-peak [µm]")
+    ax.set_title(f"Unbalance response, {result.machine_name} ({verdict}); |Z| = orbit "
+                 "radius = 0-peak (peak-peak = 2|Z|); ▼ peak per node", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    pax.set_ylabel("phase of Z [deg]")
+    pax.set_title("Phase relative to the unbalance (unwrapped; lag negative)", fontsize=9)
+    pax.grid(True, alpha=0.3)
     iax.set_xlim(rpm[0], rpm[-1])
     iax.set_xlabel("spin speed [rpm]")
-    iax.set_ylabel("control current |i_c| [A]")
+    iax.set_ylabel("control current |i_c|, 0-peak [A]")
     iax.grid(True, alpha=0.3)
     if result.bearings:
-        iax.legend(fontsize=8, loc="upper left")
+        iax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     return _save(fig, path)
 
 
@@ -281,9 +460,9 @@ def plot_static_response(result, path: str | Path) -> Path:
 
 
 def plot_sensitivity(result, path: str | Path) -> Path:
-    """|S| in dB against frequency (log), ISO 14839-3 zones shaded, peak marked."""
-    from .sensitivity import ZONE_LIMITS
-
+    """|S| in dB against frequency (log), ISO 14839-3 zones shaded, peak marked. For an
+    unstable loop the zones are not drawn and the figure says UNSTABLE: its |S| is no
+    stability margin."""
     f = result.frequencies_hz
     db = result.magnitude_db
     fig, axes = _figure(8.0, 4.8)
@@ -291,17 +470,26 @@ def plot_sensitivity(result, path: str | Path) -> Path:
     peak_db = 20 * np.log10(result.peak)
     top = max(float(db.max()), peak_db, 20 * np.log10(5.0)) + 3.0
     bottom = min(float(db.min()), -20.0) - 3.0
-    edges = [bottom] + [20 * np.log10(lim) for lim, _ in ZONE_LIMITS] + [top]
+    stable = result.zone != UNSTABLE
+    edges = [bottom] + [20 * np.log10(lim) for lim, _ in SENSITIVITY_ZONES] + [top]
     for (lo, hi), letter in zip(zip(edges[:-1], edges[1:], strict=True), "ABCD",
                                 strict=True):
+        if not stable:
+            break
         ax.axhspan(lo, hi, color=_ZONE_COLOURS[letter], zorder=0)
         ax.text(1.005, (max(lo, bottom) + hi) / 2 if letter == "A" else (lo + hi) / 2,
                 f"zone {letter}", transform=ax.get_yaxis_transform(), fontsize=8,
                 va="center", ha="left")
+    if not stable:
+        ax.set_facecolor("#f9d0d0")
+        ax.text(0.5, 0.92, f"UNSTABLE LOOP (least decay {result.least_decay:.3g} 1/s): "
+                "no ISO 14839-3 zone", transform=ax.transAxes, ha="center", fontsize=11,
+                color="#a02020", fontweight="bold")
     ax.semilogx(f, db, color="#1f77b4", linewidth=1.6, label="|S|")
     ax.plot(result.peak_frequency_hz, peak_db, "o", color="#d62728", markersize=7)
+    zone = f"zone {result.zone}" if stable else "unstable loop"
     ax.annotate(f"peak {result.peak:.2f} ({peak_db:.1f} dB)\nat {result.peak_frequency_hz:.0f} Hz,"
-                f" zone {result.zone}", (result.peak_frequency_hz, peak_db), xytext=(-130, 12),
+                f" {zone}", (result.peak_frequency_hz, peak_db), xytext=(-130, 12),
                 textcoords="offset points", fontsize=8, color="#d62728",
                 arrowprops={"arrowstyle": "-", "color": "#d62728", "linewidth": 0.8})
     ax.set_ylim(bottom, top)
@@ -313,3 +501,55 @@ def plot_sensitivity(result, path: str | Path) -> Path:
                  f"(ISO 14839-3: A < 9.5 dB, B < 12 dB, C < 14 dB)", fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     return _save(fig, path)
+
+
+def plot_api617(audit, path: str | Path) -> Path:
+    """API 617 chart: the response to the API unbalance amount Ua (0-peak) at each
+    bearing's actuator node against rpm with 75 % of its clearance, the operating range
+    shaded green, each critical speed with the band its required separation margin
+    forbids to the operating range (red: fails, grey: passes)."""
+    r = audit.response
+    rpm = r.speeds * RPM_PER_RAD_S
+    n_min, n_mcs = audit.operating_speed_range_rpm
+    fig, axes = _figure(10.0, 5.5)
+    ax = axes[0, 0]
+    ax.axvspan(n_min, n_mcs, color="#d9f2d9", zorder=0, label="operating range")
+    positive = rpm > 0 if np.any(rpm > 0) else np.ones_like(rpm, dtype=bool)
+    for k, b in enumerate(audit.bearings):
+        node = r.nodes.index(_actuator_node(audit, k))
+        colour = _COLOURS[k % len(_COLOURS)]
+        ax.semilogy(rpm[positive], r.amplitude[positive, node] * audit.unbalance_scale * 1e6,
+                    color=colour, linewidth=1.6,
+                    label=f"bearing {b['bearing']}: response to Ua (0-peak)")
+        if b["limit_m"] is not None:
+            ax.axhline(b["limit_m"] * 1e6, color=colour, linestyle="--", linewidth=1.2,
+                       label=f"75 % of clearance {b['bearing']}: {b['limit_m'] * 1e6:.0f} µm")
+    for n, c in enumerate(audit.criticals, start=1):
+        colour = "#a0a0a0" if c["passes"] else "#d62728"
+        ax.axvline(c["speed_rpm"], color=colour, linewidth=1.2)
+        req = c["required_margin_pct"] / 100.0
+        if req > 0:
+            edge = c["speed_rpm"] / (1 - req) if c["side"] == "below" else \
+                c["speed_rpm"] / (1 + req)
+            ax.axvspan(min(edge, c["speed_rpm"]), max(edge, c["speed_rpm"]), color=colour,
+                       alpha=0.18, zorder=0)
+        af = c["amplification_factor"]
+        ax.annotate(f"{n}: {c['speed_rpm']:.0f} rpm\nAF {af:.2f}" if af is not None else
+                    f"{n}: {c['speed_rpm']:.0f} rpm\nAF n/a", (c["speed_rpm"], 1.0),
+                    xycoords=("data", "axes fraction"), xytext=(3, -24 - 22 * (n % 2)),
+                    textcoords="offset points", fontsize=7, color=colour)
+    ax.set_xlim(rpm[0], rpm[-1])
+    ax.set_xlabel("spin speed [rpm]")
+    ax.set_ylabel("amplitude at the actuator, 0-peak [µm]")
+    verdict = "PASS" if audit.passes else ("UNSTABLE" if not audit.stable_everywhere
+                                           else "FAIL")
+    ax.set_title(f"API 617 audit, {audit.machine_name}: {verdict}; Ua = "
+                 f"{audit.unbalance_amount * 1e6:.3g} g·mm; shaded around a critical speed: "
+                 "its required margin", fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    return _save(fig, path)
+
+
+def _actuator_node(audit, k: int) -> int:
+    return audit.bearings[k]["actuator_node"]

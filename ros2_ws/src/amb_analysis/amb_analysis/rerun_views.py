@@ -43,7 +43,8 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-RPM_PER_RAD_S = 30.0 / np.pi
+from .iso14839 import SENSITIVITY_ZONES
+from .units import RPM_PER_RAD_S
 
 #: Per-mode colours (tab10) for mechanical modes; controller modes are grey.
 _PALETTE = np.array([
@@ -186,13 +187,11 @@ def log_static_response(result, recording=None) -> None:
 
 def log_sensitivity(result, recording=None) -> None:
     """20 log10 |S| and the ISO 14839-3 zone limits on ``frequency_hz``."""
-    from .sensitivity import ZONE_LIMITS
-
     hz, keep = _unique_sequence(result.frequencies_hz)
     base = f"sensitivity/{result.bearing}/{result.axis}"
     _series(f"{base}/magnitude_db", "frequency_hz", hz, result.magnitude_db[keep],
             f"|S| bearing {result.bearing}.{result.axis} [dB]", [31, 119, 180], recording)
-    for limit, letter in ZONE_LIMITS:
+    for limit, letter in SENSITIVITY_ZONES:
         _series(f"{base}/zone_{letter}", "frequency_hz", hz,
                 np.full(hz.size, 20 * np.log10(limit)), f"zone {letter} limit ({limit:g})",
                 [150, 150, 150], recording)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -14,11 +14,24 @@ from amb_model.machine import Machine
 from . import arguments, export
 from .closed_loop import closed_loop
 from .conditioning import sweep_warnings
+from .stability import loop_stability
+from .units import RPM_PER_RAD_S
+
+
+def _stable(least_damped) -> np.ndarray:
+    if least_damped is None:
+        raise ValueError("this result was built without its loop's stability")
+    return -np.real(least_damped) > 0
 
 
 @dataclass(frozen=True)
 class UnbalanceResponse:
-    """Complex amplitudes of z = Z e^{j Omega t} against spin speed."""
+    """Complex amplitudes of z = Z e^{j Omega t} against spin speed.
+
+    ``|Z|`` is the radius of the (circular) orbit: the 0-peak amplitude of x and of y
+    (peak-to-peak is ``2 |Z|``). An amplitude at a speed where the loop is unstable
+    (``stable[i]`` false) is the formal steady state, which the machine never reaches.
+    """
 
     speeds: np.ndarray  # rad/s, (n,)
     nodes: tuple[int, ...]
@@ -27,11 +40,29 @@ class UnbalanceResponse:
     current: np.ndarray  # A, (n, n_bearings) complex control current amplitude
     bearings: tuple[str, ...]
     machine_name: str = "machine"
+    least_damped: np.ndarray = field(default=None, repr=False)  # complex s per speed [1/s]
+    clearances: tuple[float | None, ...] = ()  # m, auxiliary-bearing clearance per bearing
+
+    @property
+    def stable(self) -> np.ndarray:
+        """Per speed: the closed loop is stable (every Re s < 0)."""
+        return _stable(self.least_damped)
+
+    @property
+    def least_decay(self) -> np.ndarray:
+        """Per speed: the least decay rate -Re s of the loop [1/s]."""
+        return -np.real(self.least_damped)
 
     @property
     def amplitude(self) -> np.ndarray:
-        """|Z| [m], radius of the circular orbit at each node."""
+        """|Z| [m], 0-peak: radius of the circular orbit at each node."""
         return np.abs(self.displacement)
+
+    @property
+    def phase_deg(self) -> np.ndarray:
+        """Phase of Z relative to the unbalance force's reference [deg], unwrapped along
+        the speed sweep (a lag grows negative through each resonance)."""
+        return np.degrees(np.unwrap(np.angle(self.displacement), axis=0))
 
     def peaks(self) -> list[dict[str, float]]:
         """Largest amplitude at each node and the speed where it occurs."""
@@ -39,11 +70,13 @@ class UnbalanceResponse:
         for j, node in enumerate(self.nodes):
             i = int(np.argmax(self.amplitude[:, j]))
             out.append({"node": node, "amplitude_m": float(self.amplitude[i, j]),
-                        "speed_rpm": float(self.speeds[i] * 30 / np.pi)})
+                        "speed_rpm": float(self.speeds[i] * RPM_PER_RAD_S)})
         return out
 
     def summary(self) -> dict[str, Any]:
-        return {"machine": self.machine_name, "peaks": self.peaks(),
+        return {"machine": self.machine_name, "stable_everywhere": bool(np.all(self.stable)),
+                "stable": self.stable.tolist(), "least_decay": self.least_decay.tolist(),
+                "amplitude": "0-peak (orbit radius) [m]", "peaks": self.peaks(),
                 "max_current_A": float(np.abs(self.current).max()) if self.current.size else 0.0}
 
     def to_json(self, path: str | Path) -> Path:
@@ -58,18 +91,20 @@ class UnbalanceResponse:
             z = self.displacement[:, j]
             header += [f"node{node}_amp_m", f"node{node}_phase_rad"]
             cols += [np.abs(z), np.angle(z)]
-        return export.write_csv(path, ["speed_rad_s", "speed_rpm", *header],
-                                [self.speeds, self.speeds * 30 / np.pi, *cols])
+        return export.write_csv(path, ["speed_rad_s", "speed_rpm", "stable", *header],
+                                [self.speeds, self.speeds * RPM_PER_RAD_S,
+                                 self.stable.astype(float), *cols])
 
     def log_to(self, recording=None) -> None:
         from .rerun_views import log_unbalance_response
 
         log_unbalance_response(self, recording)
 
-    def plot(self, path: str | Path) -> Path:
+    def plot(self, path: str | Path, critical_speeds_rpm=None) -> Path:
+        """PNG: 0-peak amplitude with each bearing's clearance, phase, control current."""
         from .figures import plot_unbalance_response
 
-        return plot_unbalance_response(self, path)
+        return plot_unbalance_response(self, path, critical_speeds_rpm=critical_speeds_rpm)
 
 
 @dataclass(frozen=True)
@@ -83,11 +118,20 @@ class StaticResponse:
     current: np.ndarray  # A, complex static control current of each bearing
     bearings: tuple[str, ...]
     machine_name: str = "machine"
+    least_damped: complex | None = None  # s [1/s] of the loop's least-damped eigenvalue
+
+    @property
+    def stable(self) -> bool:
+        """The closed loop is stable at this speed (a static deflection of an unstable
+        loop is the formal equilibrium, never reached)."""
+        return bool(_stable(self.least_damped))
 
     def summary(self) -> dict[str, Any]:
         return {
             "machine": self.machine_name,
-            "speed_rpm": self.speed * 30 / np.pi,
+            "stable": self.stable,
+            "least_decay": float(-np.real(self.least_damped)),
+            "speed_rpm": self.speed * RPM_PER_RAD_S,
             "max_displacement_m": float(np.abs(self.displacement).max()),
             "sensor_displacement_m": {b: abs(complex(z)) for b, z in
                                       zip(self.bearings, self.sensor_displacement, strict=True)},
@@ -147,6 +191,7 @@ def unbalance_response(machine: Machine, speeds, nodes=None, progress=None) -> U
             if progress is not None:
                 progress(i + 1, speeds.size)
     nn, nb = len(nodes), len(loop.loops)
+    stability = loop_stability(loop, speeds)
     return UnbalanceResponse(
         speeds=speeds,
         nodes=nodes,
@@ -155,6 +200,8 @@ def unbalance_response(machine: Machine, speeds, nodes=None, progress=None) -> U
         current=result[:, nn + nb:],
         bearings=tuple(b.name for b in loop.loops),
         machine_name=machine.name,
+        least_damped=stability.least_damped,
+        clearances=tuple(b.clearance for b in machine.magnetic_bearings),
     )
 
 
@@ -177,4 +224,5 @@ def static_response(machine: Machine, speed: float = 0.0) -> StaticResponse:
         current=loop.C_current @ zeta,
         bearings=tuple(b.name for b in loop.loops),
         machine_name=machine.name,
+        least_damped=complex(loop_stability(loop, [speed]).least_damped[0]),
     )

@@ -10,7 +10,7 @@ and the disturbance enters one real axis only.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
@@ -23,21 +23,19 @@ from amb_model.machine import Machine
 from . import arguments, export
 from .closed_loop import closed_loop
 from .conditioning import sweep_warnings
+from .iso14839 import sensitivity_zone as iso_zone
+from .stability import loop_stability
+from .units import RPM_PER_RAD_S
 
-#: ISO 14839-3 zone limits on the peak of |S| (A < 3, B 3-4, C 4-5, D > 5).
-ZONE_LIMITS = ((3.0, "A"), (4.0, "B"), (5.0, "C"))
-
-
-def iso_zone(peak: float) -> str:
-    """ISO 14839-3 zone letter of a sensitivity peak (magnitude, not dB)."""
-    for limit, letter in ZONE_LIMITS:
-        if peak < limit:
-            return letter
-    return "D"
+__all__ = ["Sensitivity", "iso_zone", "sensitivity"]
 
 
 @dataclass(frozen=True)
 class Sensitivity:
+    """|S(j 2 pi f)| of one bearing axis. ``zone`` is the ISO 14839-3 letter of the peak
+    for a stable loop and ``"unstable"`` otherwise: the sensitivity of an unstable loop is
+    no stability margin (its peak is finite and means nothing)."""
+
     bearing: str
     axis: str
     speed: float  # rad/s
@@ -47,16 +45,31 @@ class Sensitivity:
     peak_frequency_hz: float
     zone: str
     machine_name: str = "machine"
+    least_damped: complex | None = field(default=None)  # s [1/s] of the least-damped mode
+
+    @property
+    def stable(self) -> bool:
+        """The closed loop at this speed is stable (every Re s < 0)."""
+        if self.least_damped is None:
+            raise ValueError("this result was built without its loop's stability")
+        return bool(-self.least_damped.real > 0)
+
+    @property
+    def least_decay(self) -> float:
+        """The least decay rate -Re s of the loop at this speed [1/s]."""
+        return float(-self.least_damped.real)
 
     @property
     def magnitude_db(self) -> np.ndarray:
         return 20 * np.log10(np.abs(self.S))
 
     def summary(self) -> dict[str, Any]:
-        return {"machine": self.machine_name, "bearing": self.bearing, "axis": self.axis,
-                "speed_rpm": self.speed * 30 / np.pi, "peak": self.peak,
+        return {"machine": self.machine_name, "stable": self.stable,
+                "least_decay": self.least_decay, "zone": self.zone,
+                "bearing": self.bearing, "axis": self.axis,
+                "speed_rpm": self.speed * RPM_PER_RAD_S, "peak": self.peak,
                 "peak_db": float(20 * np.log10(self.peak)),
-                "peak_frequency_hz": self.peak_frequency_hz, "zone": self.zone}
+                "peak_frequency_hz": self.peak_frequency_hz}
 
     def to_json(self, path: str | Path) -> Path:
         return export.write_json(path, {**self.summary(), "frequencies_hz": self.frequencies_hz,
@@ -126,5 +139,6 @@ def sensitivity(
                                   method="bounded", options={"xatol": 1e-9 * f[i]})
             if -res.fun > peak:
                 peak, peak_f = float(-res.fun), float(res.x)
-    return Sensitivity(bearing, axis, float(speed), f, S, peak, peak_f, iso_zone(peak),
-                       machine.name)
+    least = complex(loop_stability(loop, [speed]).least_damped[0])
+    return Sensitivity(bearing, axis, float(speed), f, S, peak, peak_f,
+                       iso_zone(peak, stable=-least.real > 0), machine.name, least)

@@ -100,3 +100,27 @@ def mode_kinds(eigenvalues: np.ndarray, controller_share: np.ndarray) -> tuple[s
         where = "controller" if np.mean(controller_share[:, j]) > 0.5 else "mechanical"
         kinds.append(f"{direction} {where}")
     return tuple(kinds)
+
+
+def mode_order(s: np.ndarray) -> np.ndarray:
+    """Column order that numbers modes: by |Im s| (compared to 1e-9 of the largest |s|, so
+    the two members of a conjugate pair are told apart by sign, not by round-off), then
+    Im s (backward before forward), then decay -Re s (least damped first).
+
+    Applied to the eigenvalues of the nominal loop (gain 1) at a reference speed, it gives
+    the mode numbers every analysis uses: the Campbell diagram and eigen loci number at
+    their first speed, the root locus at unity gain and its speed, so with the same speed
+    the same mode has the same number everywhere.
+    """
+    s = np.asarray(s)
+    scale = max(float(np.abs(s).max()) if s.size else 0.0, 1e-300)
+    width = np.round(np.abs(s.imag) / scale, 9)
+    return np.lexsort((-s.real, np.round(s.imag / scale, 9), width))
+
+
+def kind_at(kind: str, s: complex) -> str:
+    """``kind`` of a tracked mode at one point: "real ..." when that eigenvalue does not
+    oscillate (|Im s| below 0.1 % of |s|), whatever the whirl of its line elsewhere."""
+    if abs(s.imag) <= 1e-3 * max(abs(s), 1e-12):
+        return "real " + kind.split(" ", 1)[-1]
+    return kind
