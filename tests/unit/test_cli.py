@@ -150,7 +150,7 @@ def test_demo_summarises_every_machine_in_under_30_s(env, tmp_path):
     out = proc.stdout
     for text in ["== rig_two_bearing", "nodes: 13", "rotor mass", "free-free:",
                  "on passive supports", "closed loop at rest", "STABLE over 0-20000 rpm",
-                 "Critical speeds:", "sensitivity A.x", "sensitivity B.x", "zone",
+                 "Critical speeds (", "sensitivity A.x", "sensitivity B.x", "zone",
                  "broken.yaml: skipped"]:
         assert text in out, out
 

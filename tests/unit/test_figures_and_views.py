@@ -261,3 +261,103 @@ def test_recording_to_file_creates_the_folder_and_a_readable_rrd(home):
     rec.disconnect()
     rows, _, scalars = _read_rrd(path)
     assert rows["/a"] == 3 and scalars["/a"] == [1.0, 2.0, 3.0]
+
+
+# --------------------------------------------------------------------------- figure content
+
+def _axes(fig, label):
+    (ax,) = [a for a in fig.axes if a.get_label() == label]
+    return ax
+
+
+def _line_with(ax, y: np.ndarray):
+    """The plotted line whose y data is ``y`` (to 1e-9), or None."""
+    for line in ax.get_lines():
+        data = np.asarray(line.get_ydata(), dtype=float)
+        if data.shape == y.shape and np.allclose(data, y, rtol=1e-9, atol=1e-12):
+            return line
+    return None
+
+
+def _inside(ax, y: float) -> bool:
+    lo, hi = ax.get_ylim()
+    return lo <= y <= hi
+
+
+@pytest.fixture(scope="module")
+def paper_campbell():
+    """The paper's motor with its 5 retained modes: one mode is unstable at 60 000 rpm
+    (least decay -0.098 1/s)."""
+    m = Machine.from_yaml(ROOT / "config" / "machines" / "five_axis_motor.yaml")
+    return aa.campbell(m, np.linspace(0.0, 60000.0, 121) * RPM)
+
+
+def test_campbell_figure_shows_the_unstable_and_least_damped_mode(paper_campbell):
+    from amb_analysis.figures import campbell_figure
+
+    c = paper_campbell
+    j = c.least_damped_mode
+    assert j in c.unstable_modes and c.decay[:, j].min() == pytest.approx(-0.098, abs=2e-3)
+    fig = campbell_figure(c, max_whirl_hz=300.0)  # a limit below the unstable mode's whirl
+    decay = _axes(fig, "decay")
+    assert _line_with(decay, c.decay[:, j]) is not None
+    assert _inside(decay, c.decay[:, j].min())  # the negative decay is on the axis
+    assert decay.get_ylim()[0] < c.decay[:, j].min() < 0
+    whirl_axes = [a for a in fig.axes if a.get_label().startswith("whirl")]
+    held = [a for a in whirl_axes if _line_with(a, np.abs(c.whirl_hz[:, j])) is not None]
+    w = np.abs(c.whirl_hz[:, j])
+    # the band above the diagram (broken axis) holds it whole
+    assert any(_inside(a, w.min()) and _inside(a, w.max()) for a in held)
+    # the legend sits outside the data: its box lies right of the whirl axes
+    fig.canvas.draw()
+    ax = _axes(fig, "whirl")
+    legend = ax.get_legend().get_window_extent()
+    assert legend.x0 >= ax.get_window_extent().x1
+
+
+def test_campbell_figure_lists_only_lightly_damped_critical_speeds(paper_campbell):
+    from amb_analysis.figures import campbell_figure
+
+    c = paper_campbell
+    fig = campbell_figure(c)
+    ax = _axes(fig, "whirl")
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    listed = [t for t in labels if " rpm, mode " in t and "ζ" in t]
+    assert len(listed) == c.critical_speeds.size
+    for text, zeta in zip(listed, c.critical_speed_damping, strict=True):
+        assert float(text.rsplit("ζ", 1)[1]) == pytest.approx(zeta, abs=6e-4)
+        assert zeta < aa.CRITICAL_DAMPING_RATIO
+    assert not any("controller" in t for t in listed)
+
+
+def test_unbalance_figure_has_phase_and_clearance_and_states_0_peak(results):
+    from amb_analysis.figures import unbalance_figure
+
+    u = results["unbalance"]
+    fig = unbalance_figure(u)
+    amp, phase = _axes(fig, "amplitude"), _axes(fig, "phase")
+    positive = u.speeds > 0
+    assert _line_with(phase, u.phase_deg[positive, 0]) is not None
+    assert "0-peak" in amp.get_ylabel() and "phase" in phase.get_ylabel()
+    for c in u.clearances:
+        assert _line_with(amp, np.array([c * 1e6, c * 1e6])) is not None
+        assert _inside(amp, c * 1e6)
+
+
+def test_loci_figures_are_linear_with_a_zoom_holding_the_least_damped_mode(results):
+    from amb_analysis.figures import eigen_loci_figure, root_locus_figure
+
+    loci = results["eigen_loci"]
+    fig = eigen_loci_figure(loci)
+    for label in ("loci", "zoom"):
+        ax = _axes(fig, label)
+        assert ax.get_xscale() == "linear" and ax.get_yscale() == "linear"
+    full = _axes(fig, "loci")
+    j = loci.least_damped_mode
+    s = loci.eigenvalues[:, j]
+    lo, hi = full.get_xlim()
+    assert lo <= s.real.min() and s.real.max() <= hi
+    zoom = _axes(fig, "zoom")
+    assert np.diff(zoom.get_xlim())[0] < 0.1 * np.diff(full.get_xlim())[0]
+    fig = root_locus_figure(results["root_locus"])
+    assert all(_axes(fig, k).get_yscale() == "linear" for k in ("loci", "zoom", "max_real"))

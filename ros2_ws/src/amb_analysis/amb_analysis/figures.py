@@ -95,6 +95,11 @@ def _controller_handle() -> Line2D:
 
 
 def plot_campbell(result, path: str | Path, max_whirl_hz: float | None = None) -> Path:
+    """PNG of :func:`campbell_figure`."""
+    return _save(campbell_figure(result, max_whirl_hz), path)
+
+
+def campbell_figure(result, max_whirl_hz: float | None = None) -> Figure:
     """Campbell diagram (|Im s| / 2 pi against rpm, 1x line, numbered critical speeds of
     the modes below the critical damping ratio) above the decay rates -Re s on a linear
     axis that always holds the least decay (negative: unstable, shaded). The whirl axis
@@ -118,6 +123,9 @@ def plot_campbell(result, path: str | Path, max_whirl_hz: float | None = None) -
     else:
         fig, axes = _figure(10.0, 8.5, 2, 1, sharex=True, height_ratios=[3, 2])
         fax, ax, dax = None, axes[0, 0], axes[1, 0]
+    for a, label in ((fax, "whirl (far band)"), (ax, "whirl"), (dax, "decay")):
+        if a is not None:
+            a.set_label(label)  # names for readers of the Figure (the tests)
     colour_index: dict[float, int] = {}
     handles, labels = [], []
     for j in shown:
@@ -209,7 +217,7 @@ def plot_campbell(result, path: str | Path, max_whirl_hz: float | None = None) -
     dax.set_xlabel("spin speed [rpm]")
     dax.set_title("Decay rate, linear" + note, fontsize=9)
     dax.grid(True, alpha=0.3)
-    return _save(fig, path)
+    return fig
 
 
 def _s_plane(ax, title: str) -> None:
@@ -284,6 +292,11 @@ def _loci_panels(fig, axes, eigenvalues, kinds, colour_values, cmap, norm, must,
 
 
 def plot_eigen_loci(result, path: str | Path, max_whirl_hz: float | None = None) -> Path:
+    """PNG of :func:`eigen_loci_figure`."""
+    return _save(eigen_loci_figure(result, max_whirl_hz), path)
+
+
+def eigen_loci_figure(result, max_whirl_hz: float | None = None) -> Figure:
     """Velocity eigen loci: Im s / 2 pi against Re s per mode, spin speed by colour, on
     linear axes: every shown mode on the left, a zoom on the lightly damped (rigid-body
     and flexible) modes on the right (the paper's Fig. 5 layout). X marks the least-damped
@@ -294,6 +307,8 @@ def plot_eigen_loci(result, path: str | Path, max_whirl_hz: float | None = None)
     norm = Normalize(rpm.min(), rpm.max() if rpm.max() > rpm.min() else rpm.min() + 1)
     shown = _shown_modes(result, limit)
     must = _must_show(result)
+    axes[0, 0].set_label("loci")
+    axes[0, 1].set_label("zoom")
     scatter, _ = _loci_panels(fig, (axes[0, 0], axes[0, 1]), result.eigenvalues, result.kind,
                               rpm, "viridis", norm, must, shown, limit)
     verdict = "stable" if np.all(result.stable) else "UNSTABLE"
@@ -302,10 +317,15 @@ def plot_eigen_loci(result, path: str | Path, max_whirl_hz: float | None = None)
     _s_plane(axes[0, 1], "Zoom: lightly damped mechanical modes (X: least-damped / unstable)")
     if scatter is not None:
         fig.colorbar(scatter, ax=axes[0, 1], label="spin speed [rpm]")
-    return _save(fig, path)
+    return fig
 
 
 def plot_root_locus(result, path: str | Path) -> Path:
+    """PNG of :func:`root_locus_figure`."""
+    return _save(root_locus_figure(result), path)
+
+
+def root_locus_figure(result) -> Figure:
     """Root locus against the loop-gain factor on linear axes (every mode, and a zoom on
     the lightly damped ones; unity gain starred) and max Re s against the factor with the
     stability limits annotated."""
@@ -315,6 +335,8 @@ def plot_root_locus(result, path: str | Path) -> Path:
     grid = fig.add_gridspec(2, 2, height_ratios=[3, 2])
     full, zoom = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1])
     max_ax = fig.add_subplot(grid[1, :])
+    for a, label in ((full, "loci"), (zoom, "zoom"), (max_ax, "max_real")):
+        a.set_label(label)
     norm = Normalize(g.min(), g.max() if g.max() > g.min() else g.min() + 1)
     whirl = np.abs(result.eigenvalues.imag) / (2 * np.pi)
     mech = [j for j, k in enumerate(result.kind) if "controller" not in k]
@@ -367,7 +389,7 @@ def plot_root_locus(result, path: str | Path) -> Path:
     max_ax.set_title("Largest real part: below 0 the loop is stable (shaded: unstable)",
                      fontsize=9)
     max_ax.grid(True, alpha=0.3)
-    return _save(fig, path)
+    return fig
 
 
 def _shade_unstable(ax, rpm: np.ndarray, stable: np.ndarray, label: bool) -> None:
@@ -381,6 +403,11 @@ def _shade_unstable(ax, rpm: np.ndarray, stable: np.ndarray, label: bool) -> Non
 
 
 def plot_unbalance_response(result, path: str | Path, critical_speeds_rpm=None) -> Path:
+    """PNG of :func:`unbalance_figure`."""
+    return _save(unbalance_figure(result, critical_speeds_rpm), path)
+
+
+def unbalance_figure(result, critical_speeds_rpm=None) -> Figure:
     """Unbalance response: 0-peak amplitude |Z| (orbit radius, log scale) per node with
     each bearing's auxiliary-bearing clearance drawn, the phase of Z [deg], and the
     control current amplitude per bearing, against rpm. Speeds where the loop is unstable
@@ -388,6 +415,8 @@ def plot_unbalance_response(result, path: str | Path, critical_speeds_rpm=None) 
     rpm = result.speeds * RPM_PER_RAD_S
     fig, axes = _figure(10.0, 9.5, 3, 1, sharex=True, height_ratios=[3, 2, 2])
     ax, pax, iax = axes[0, 0], axes[1, 0], axes[2, 0]
+    for a, label in ((ax, "amplitude"), (pax, "phase"), (iax, "current")):
+        a.set_label(label)
     positive = rpm > 0 if np.any(rpm > 0) else np.ones_like(rpm, dtype=bool)
     stable = result.stable
     for j, node in enumerate(result.nodes):
@@ -434,7 +463,7 @@ def plot_unbalance_response(result, path: str | Path, critical_speeds_rpm=None) 
     iax.grid(True, alpha=0.3)
     if result.bearings:
         iax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
-    return _save(fig, path)
+    return fig
 
 
 def plot_static_response(result, path: str | Path) -> Path:
