@@ -68,12 +68,16 @@ def test_analysis_services_write_under_output_dir_and_answer_a_json_summary(tmp_
     probe = rh.Probe(dom)
     try:
         for name in ("campbell", "unbalance_response", "static_response", "root_locus",
-                     "eigen_loci", "sensitivity"):
+                     "eigen_loci", "sensitivity", "report"):
             r = probe.call(Trigger, f"/amb_analysis/compute_{name}", Trigger.Request(), 120)
             assert r.success, r.message
             doc = json.loads(r.message)
             assert doc["files"] and all(str(out) in f for f in doc["files"])
             assert all((out / f.split("/")[-1]).exists() for f in doc["files"])
+            # the library's file names, the same as the command line's
+            assert {Path(f).stem for f in doc["files"]} <= {
+                "campbell", "unbalance_response", "static_response", "root_locus",
+                "eigen_loci", "sensitivity_A_x", "sensitivity_B_x", "report"}, doc["files"]
         assert node.alive()
     finally:
         code = node.stop()

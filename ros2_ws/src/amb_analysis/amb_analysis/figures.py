@@ -511,14 +511,14 @@ def plot_sensitivity(result, path: str | Path) -> Path:
                 va="center", ha="left")
     if not stable:
         ax.set_facecolor("#f9d0d0")
-        ax.text(0.5, 0.92, f"UNSTABLE LOOP (least decay {result.least_decay:.3g} 1/s): "
+        ax.text(0.5, 0.05, f"UNSTABLE LOOP (least decay {result.least_decay:.3g} 1/s): "
                 "no ISO 14839-3 zone", transform=ax.transAxes, ha="center", fontsize=11,
                 color="#a02020", fontweight="bold")
     ax.semilogx(f, db, color="#1f77b4", linewidth=1.6, label="|S|")
     ax.plot(result.peak_frequency_hz, peak_db, "o", color="#d62728", markersize=7)
     zone = f"zone {result.zone}" if stable else "unstable loop"
     ax.annotate(f"peak {result.peak:.2f} ({peak_db:.1f} dB)\nat {result.peak_frequency_hz:.0f} Hz,"
-                f" {zone}", (result.peak_frequency_hz, peak_db), xytext=(-130, 12),
+                f" {zone}", (result.peak_frequency_hz, peak_db), xytext=(14, -34),
                 textcoords="offset points", fontsize=8, color="#d62728",
                 arrowprops={"arrowstyle": "-", "color": "#d62728", "linewidth": 0.8})
     ax.set_ylim(bottom, top)
