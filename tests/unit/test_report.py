@@ -60,7 +60,8 @@ def test_report_verdicts_come_first_in_order(report):
     checks = [c for c, _, _ in rep.verdicts]
     assert checks[0] == "Stability of the closed loop"
     assert checks == ["Stability of the closed loop", "API 617 separation margins",
-                      "API 617 clearance use (75 %)", "ISO 14839-3 sensitivity zones",
+                      "API 617 vibration limit", "API 617 clearance use (75 %)",
+                      "ISO 14839-3 sensitivity zones",
                       "ISO 14839-2 unbalance orbits"]
     # the rig is stable, clears its critical speed and sits in zones A/B
     assert dict((c, v) for c, v, _ in rep.verdicts) == dict.fromkeys(checks, "PASS")

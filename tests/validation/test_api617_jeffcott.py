@@ -165,7 +165,23 @@ def test_rig_audit_pass_clearance_and_iso_14839_2(rig):
             * audit.unbalance_scale)
         ratio = b["iso14839_2_displacement_m"] / 2.5e-4
         assert b["iso14839_2_zone"] == displacement_zone(ratio * 2.5e-4, 2.5e-4)
-    assert audit.passes == all(b["clearance_passes"] for b in audit.bearings)
+        # API 617 vibration limit at N_mc = 12 000 rpm: 25.4 um sqrt(12000/12000)
+        assert b["vibration_limit_pp_m"] == pytest.approx(25.4e-6)
+        band = (audit.speeds >= 7000 * RPM) & (audit.speeds <= 12000 * RPM)
+        k = audit.response.bearings.index(b["bearing"])
+        pp = 2 * np.abs(audit.response.sensor_displacement[band, k]).max() * audit.unbalance_scale
+        assert b["scaled_pp_in_range_m"] == pytest.approx(pp)
+        assert b["vibration_passes"] == (pp <= 25.4e-6)
+    assert audit.passes == all(b["clearance_passes"] and b["vibration_passes"]
+                               for b in audit.bearings)
+
+
+def test_vibration_limit_closed_form():
+    from amb_analysis.api617 import vibration_limit_pp
+
+    assert vibration_limit_pp(12000.0) == pytest.approx(25.4e-6)
+    assert vibration_limit_pp(48000.0) == pytest.approx(12.7e-6)  # sqrt(1/4)
+    assert vibration_limit_pp(3000.0) == pytest.approx(25.4e-6)  # capped (50.8 um)
 
 
 def test_rig_audit_fails_with_the_range_on_its_critical_speed(rig):

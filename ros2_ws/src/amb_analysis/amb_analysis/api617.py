@@ -23,6 +23,9 @@ rpm at the edges (``*_rpm``). Amplitudes are 0-peak (orbit radius |Z|).
 - **Unbalance amount** (API 617): ``Ua = 2 Ur``, ``Ur = 6350 W / N_mc`` [g mm] with W the
   journal static load [kg] for the first mode: the sum of the bearings' static loads, the
   rotor weight. The machine's own unbalance distribution is scaled to a total of Ua.
+- **Vibration limit** (API 617): ``A1 = 25.4 sqrt(12 000 / N_mc)`` um peak-peak, at most
+  25.4 um, against the scaled response at each bearing's sensor (peak-peak ``2 |Z|``)
+  within the operating range.
 - **Clearance use**: the scaled response at each bearing's actuator node (where the
   auxiliary bearing sits) over the whole sweep, against 75 % of that bearing's radial
   clearance (API 617's 75 % of the diametral clearance, compared peak-peak, is the same
@@ -58,6 +61,12 @@ AF_CRITICALLY_DAMPED = 2.5
 #: API 617: the unbalance response may use this fraction of the clearance.
 CLEARANCE_FRACTION = 0.75
 _LOCAL_POINTS = 81
+
+
+def vibration_limit_pp(n_mcs_rpm: float) -> float:
+    """API 617 unbalance-response vibration limit [m, peak-peak] at the maximum
+    continuous speed ``n_mcs_rpm``: 25.4 um sqrt(12 000 / N_mc), at most 25.4 um."""
+    return min(25.4e-6 * math.sqrt(12000.0 / n_mcs_rpm), 25.4e-6)
 
 
 def required_margin_pct(af: float | None, above: bool) -> float:
@@ -145,9 +154,11 @@ class Api617Audit:
 
     @property
     def passes(self) -> bool:
-        """Stable, every critical speed's margin met, clearance use within 75 %."""
+        """Stable, every critical speed's margin met, clearance use within 75 %, the
+        vibration limit met in the operating range."""
         return (self.stable_everywhere and all(r["passes"] for r in self.criticals)
-                and all(b["clearance_passes"] is not False for b in self.bearings))
+                and all(b["clearance_passes"] is not False for b in self.bearings)
+                and all(b["vibration_passes"] for b in self.bearings))
 
     def summary(self) -> dict[str, Any]:
         return {"machine": self.machine_name, "stable_everywhere": self.stable_everywhere,
@@ -268,12 +279,15 @@ def api617(machine: Machine, speeds, operating_speed_range_rpm: tuple[float, flo
         peak_scaled = float(resp.amplitude[:, j].max() * scale)
         sensor = np.abs(resp.sensor_displacement[:, k])
         own = float(sensor[in_range].max()) if in_range.any() else float("nan")
+        pp = 2.0 * own * scale  # the scaled response, peak-peak, in the operating range
         row = {"bearing": b.name, "actuator_node": b.actuator_node,
                "sensor_node": b.sensor_node, "static_load_kg": loads[k],
                "clearance_m": b.clearance,
                "scaled_peak_m": peak_scaled, "limit_m": None, "clearance_use": None,
                "clearance_passes": None, "iso14839_2_displacement_m": own,
-               "iso14839_2_zone": None}
+               "iso14839_2_zone": None, "vibration_limit_pp_m": vibration_limit_pp(n_mcs),
+               "scaled_pp_in_range_m": pp,
+               "vibration_passes": bool(np.all(stable)) and bool(pp <= vibration_limit_pp(n_mcs))}
         if b.clearance is not None:
             row["limit_m"] = CLEARANCE_FRACTION * b.clearance
             row["clearance_use"] = peak_scaled / b.clearance

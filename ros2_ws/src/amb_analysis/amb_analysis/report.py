@@ -110,6 +110,7 @@ def _verdicts(rep: DesignReport) -> list[tuple[str, str, str]]:
         why = ("no operating range given (--operating-range N_MIN N_MCS)"
                if rep.operating_range_rpm is None else "no unbalance or no magnetic bearing")
         rows.append(("API 617 separation margins", "NOT ASSESSED", why))
+        rows.append(("API 617 vibration limit", "NOT ASSESSED", why))
         rows.append(("API 617 clearance use (75 %)", "NOT ASSESSED", why))
     else:
         a = rep.audit
@@ -119,6 +120,11 @@ def _verdicts(rep: DesignReport) -> list[tuple[str, str, str]]:
             bad = [r for r in a.criticals if not r["passes"]]
             rows.append(("API 617 separation margins", "PASS" if not bad else "FAIL",
                          f"{len(a.criticals)} critical speed(s), {len(bad)} failing"))
+        ok = all(b["vibration_passes"] for b in a.bearings)
+        rows.append(("API 617 vibration limit", "PASS" if ok else "FAIL", ", ".join(
+            f"{b['bearing']} {b['scaled_pp_in_range_m'] * 1e6:.3g} um p-p" for b in a.bearings)
+            + f" under Ua in the range; limit {a.bearings[0]['vibration_limit_pp_m'] * 1e6:.3g}"
+            " um p-p" if a.bearings else "no bearing"))
         uses = [b for b in a.bearings if b["clearance_use"] is not None]
         if not uses:
             rows.append(("API 617 clearance use (75 %)", "NOT ASSESSED",
@@ -277,14 +283,18 @@ def render_html(rep: DesignReport) -> str:
                                 f"{r['separation_margin_pct']:.1f}",
                                 f"{r['required_margin_pct']:.1f}", r["verdict"]]
                                for r in a.criticals]),
-                  _table_html(["bearing", "static load [kg]", "peak under Ua [µm]",
+                  _table_html(["bearing", "static load [kg]", "p-p under Ua in range [µm]",
+                               "vibration limit p-p [µm]", "peak under Ua [µm]",
                                "75 % clearance [µm]", "clearance use", "verdict"],
                               [[b["bearing"], f"{b['static_load_kg']:.3f}",
+                                f"{b['scaled_pp_in_range_m'] * 1e6:.3g}",
+                                f"{b['vibration_limit_pp_m'] * 1e6:.3g}",
                                 f"{b['scaled_peak_m'] * 1e6:.3g}",
                                 _fmt(b["limit_m"] * 1e6 if b["limit_m"] else None, ".0f"),
                                 _fmt(100 * b["clearance_use"] if b["clearance_use"] is not None
                                      else None, ".1f") + " %",
-                                {True: "pass", False: "fail", None: "–"}[b["clearance_passes"]]]
+                                {True: "pass", False: "fail", None: "–"}[
+                                    b["clearance_passes"] if b["vibration_passes"] else False]]
                                for b in a.bearings]),
                   _figure_html("API 617: response to Ua against 75 % of the clearances, "
                                "required margins", _png(figures.plot_api617, a))]
