@@ -7,9 +7,14 @@ rclpy; the ROS nodes live in :mod:`amb_analysis.analysis_node` and friends.
 
 from .campbell import Campbell, EigenLoci, RootLocus, campbell, eigen_loci, root_locus
 from .closed_loop import ClosedLoop, closed_loop
+from .compliance import Compliance, compliance
 from .convergence import modal_convergence
+from .critical_speed_map import CriticalSpeedMap, critical_speed_map
 from .eigen import eigenvalues
+from .loop_transfer import LoopTransfer, Margins, loop_transfer, stability_margins
+from .mode_shapes import ModeShapes, critical_mode_shapes, mode_shapes
 from .response import StaticResponse, UnbalanceResponse, static_response, unbalance_response
+from .rotor_geometry import RotorGeometry, rotor_geometry
 from .sampled_loop import discrete_eigenvalues
 from .sensitivity import Sensitivity, iso_zone, sensitivity
 
@@ -18,4 +23,8 @@ __all__ = [
     "UnbalanceResponse", "campbell", "closed_loop", "discrete_eigenvalues", "eigen_loci",
     "eigenvalues", "iso_zone", "modal_convergence", "root_locus", "sensitivity",
     "static_response", "unbalance_response",
+    # design views
+    "Compliance", "CriticalSpeedMap", "LoopTransfer", "Margins", "ModeShapes", "RotorGeometry",
+    "compliance", "critical_mode_shapes", "critical_speed_map", "loop_transfer",
+    "mode_shapes", "rotor_geometry", "stability_margins",
 ]
