@@ -1,6 +1,7 @@
 """Command line: ``python -m amb_analysis COMMAND MACHINE.yaml [options]``.
 
-Commands: campbell, eigenloci, unbalance, static, rootlocus, sensitivity. Each prints a
+Commands: campbell, eigenloci, unbalance, static, rootlocus, sensitivity, and the design
+views loop, compliance, csmap, modeshapes, rotor. Each prints a
 table and writes ``<command>.csv``, ``.json``, ``.png`` and ``.rrd`` into ``--out``
 (default ``out/<command>``). Speeds on the command line are in rpm, frequencies in Hz.
 Exit status 2 for a bad machine file or bad arguments, with a one-line message.
@@ -131,6 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-whirl-hz", type=float, default=None,
                    help="upper whirl limit of the Campbell / eigen-loci figure")
     p.add_argument("--out", type=Path, default=None, help="output folder (default out/COMMAND)")
+    design_arguments(p)
     return p
 
 
@@ -272,6 +274,120 @@ RUNNERS = {
     "rootlocus": run_rootlocus,
     "sensitivity": run_sensitivity,
 }
+
+
+# --------------------------------------------------------------------------- design views
+# loop: Bode (C, P, L) and Nyquist with margins per bearing; compliance; csmap: undamped
+# critical speed map with each bearing's K_eq; modeshapes: shapes at the critical speeds
+# and at rest; rotor: the rotor drawing.
+
+DESIGN_COMMANDS = ("loop", "compliance", "csmap", "modeshapes", "rotor")
+
+
+def design_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--stiffness", nargs=3, type=float, metavar=("KMIN", "KMAX", "N"),
+                   help="log-spaced bearing stiffness [N/m] for csmap (default 1e5 1e10 61)")
+
+
+def _bearings(machine: Machine, args) -> list[str]:
+    names = [args.bearing] if args.bearing else [b.name for b in machine.magnetic_bearings]
+    if not names:
+        raise ValueError("magnetic_bearings: the machine has no magnetic bearing")
+    return names
+
+
+def run_loop(machine, args, parser, out):
+    from .loop_transfer import loop_transfer
+
+    freqs = _linspace(args.frequencies or (1.0, 5000.0, 2000), "--frequencies", parser,
+                      log=True)
+    results = [loop_transfer(machine, n, freqs, args.speed_rpm * RPM, args.axis)
+               for n in _bearings(machine, args)]
+    rows = [[r.bearing, r.axis, "stable" if r.closed_loop_stable else "UNSTABLE",
+             f"{r.margins.phase_margin_deg:.1f}", f"{r.margins.lower_gain_margin:.3g}",
+             f"{r.margins.upper_gain_margin:.3g}", r.open_loop_unstable_poles,
+             r.nyquist_encirclements] for r in results]
+    lines = [f"{machine.name}: loop broken at the amplifier input, {args.speed_rpm:.0f} rpm, "
+             f"{freqs[0]:g}-{freqs[-1]:g} Hz",
+             _table(rows, ["bearing", "axis", "closed loop", "PM [deg]", "GM down [x]",
+                           "GM up [x]", "open-loop RHP poles", "encirclements"])]
+
+    def body(rec):
+        files = []
+        for r in results:
+            stem = f"loop_{r.bearing}_{r.axis}"
+            files += _write(r, out, f"{stem}_bode", recording=rec)
+            files.append(r.plot_nyquist(out / f"{stem}_nyquist.png"))
+        return files
+
+    return lines, _with_rrd(out, "loop", machine, body)
+
+
+def run_compliance(machine, args, parser, out):
+    from .compliance import compliance
+
+    freqs = _linspace(args.frequencies or (1.0, 5000.0, 2000), "--frequencies", parser,
+                      log=True)
+    result = compliance(machine, freqs, args.speed_rpm * RPM, args.axis,
+                        [args.bearing] if args.bearing else None)
+    rows = [[p["bearing"], f"{p['peak_compliance_m_per_n'] * 1e6:.4g}",
+             f"{p['peak_frequency_hz']:.1f}", f"{p['min_dynamic_stiffness_n_per_m']:.4g}"]
+            for p in result.peaks()]
+    lines = [f"{machine.name}: closed-loop compliance, {args.axis} axis, "
+             f"{args.speed_rpm:.0f} rpm",
+             _table(rows, ["bearing", "peak |x/F| [um/N]", "at [Hz]", "min |K_dyn| [N/m]"])]
+    return lines, _with_rrd(out, "compliance", machine,
+                            lambda rec: _write(result, out, "compliance", recording=rec))
+
+
+def run_csmap(machine, args, parser, out):
+    from .critical_speed_map import critical_speed_map
+
+    k = _linspace(args.stiffness or (1e5, 1e10, 61), "--stiffness", parser, log=True)
+    result = critical_speed_map(machine, k)
+    rows = [[h["bearing"], h["mode"] + 1, f"{h['speed_rpm']:.0f}",
+             f"{h['stiffness_n_per_m']:.3g}"] for h in result.intersections()]
+    lines = [f"{machine.name}: undamped critical speed map, {k[0]:g}-{k[-1]:g} N/m",
+             "Where Re K_eq(jw) of each bearing meets a map line:",
+             _table(rows, ["bearing", "mode", "speed [rpm]", "stiffness [N/m]"]) if rows
+             else "  none in the range"]
+    return lines, _with_rrd(out, "csmap", machine,
+                            lambda rec: _write(result, out, "csmap", recording=rec))
+
+
+def run_modeshapes(machine, args, parser, out):
+    from .mode_shapes import critical_mode_shapes, mode_shapes
+
+    speeds = _linspace(args.speeds or (0.0, 20000.0, 41), "--speeds", parser)
+    crit = critical_mode_shapes(machine, speeds * RPM)
+    rest = mode_shapes(machine, args.speed_rpm * RPM)
+    lines = [f"{machine.name}: mode shapes",
+             "At the critical speeds: " + ("; ".join(crit.labels) or "none in the sweep"),
+             f"At {args.speed_rpm:.0f} rpm: " + "; ".join(rest.labels)]
+
+    def body(rec):
+        files = _write(crit, out, "modeshapes_critical", recording=rec)
+        return files + _write(rest, out, "modeshapes_rest")
+
+    return lines, _with_rrd(out, "modeshapes", machine, body)
+
+
+def run_rotor(machine, args, parser, out):
+    from .rotor_geometry import rotor_geometry
+
+    g = rotor_geometry(machine)
+    s = g.summary()
+    lines = [f"{machine.name}: length {s['length_m'] * 1e3:.1f} mm, total mass "
+             f"{s['total_mass_kg']:.3f} kg (shaft {s['shaft_mass_kg']:.3f} kg), bearing span "
+             f"{s['bearing_span_m'] * 1e3:.1f} mm, {s['n_nodes']} nodes"]
+    files = [g.to_csv(out / "rotor.csv"), g.to_json(out / "rotor.json"),
+             g.plot(out / "rotor.png")]
+    return lines, files
+
+
+COMMANDS = (*COMMANDS, *DESIGN_COMMANDS)
+RUNNERS.update({"loop": run_loop, "compliance": run_compliance, "csmap": run_csmap,
+                "modeshapes": run_modeshapes, "rotor": run_rotor})
 
 
 def _one_line(exc: Exception) -> str:

@@ -189,11 +189,12 @@ def plot_bode(result, path: str | Path) -> Path:
     mag.axhline(0.0, color="k", linewidth=0.8)
     ph.axhline(-180.0, color="k", linewidth=0.8)
     m = result.margins
-    for fc, pm in zip(m.gain_crossings_hz, m.phase_margins_deg, strict=True):
+    for fc, pm, arg in zip(m.gain_crossings_hz, m.phase_margins_deg, m.crossing_phases_deg,
+                           strict=True):
         mag.plot(fc, 0.0, "o", color="#d62728", markersize=5)
-        ph.plot(fc, pm - 180.0, "o", color="#d62728", markersize=5)
+        ph.plot(fc, arg, "o", color="#d62728", markersize=5)
         if pm == m.phase_margin_deg:
-            ph.annotate(f"smallest PM {pm:.1f}° at {fc:.0f} Hz", (fc, pm - 180.0),
+            ph.annotate(f"smallest PM {pm:.1f}° at {fc:.0f} Hz", (fc, arg),
                         xytext=(-150, -28), textcoords="offset points", fontsize=8,
                         color="#d62728", arrowprops={"arrowstyle": "-", "color": "#d62728"})
     for fc, gm in zip(m.phase_crossings_hz, m.gain_margins, strict=True):
@@ -230,7 +231,7 @@ def plot_nyquist(result, path: str | Path) -> Path:
         ax.plot(data.real, data.imag, color="#1f77b4", linewidth=1.4, label="ω > 0")
         ax.plot(data.real, -data.imag, color="#1f77b4", linewidth=0.9, linestyle="--",
                 label="ω < 0")
-        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_aspect("equal", adjustable="datalim" if ax is big else "box")
         ax.grid(True, alpha=0.3)
         ax.set_title(title, fontsize=9)
         ax.axhline(0.0, color="k", linewidth=0.6)

@@ -16,7 +16,9 @@ closed loop is written in real form (states ``[Re, Im]``), so L(-j w) = conj L(j
 at speed and the Nyquist plot of positive frequencies is mirrored for negative ones.
 
 Margins (:func:`stability_margins`): every crossing of ``|L| = 1`` gives a phase margin
-``180 deg + arg L`` (arg wrapped to (-360, 0]); every crossing of the negative real axis
+``180 deg - |arg L|`` (arg in (-180, 180]): the phase change, either way, that would put
+L on -1 there (for a stable open loop this is the textbook ``180 deg + arg L``; with the
+open-loop unstable plant of an AMB the direction carries no meaning); every crossing of the negative real axis
 gives a gain margin ``1/|L|`` (> 1: gain may rise by that factor; < 1: gain may fall by
 it, the lower margin of an open-loop-unstable plant). The Nyquist criterion needs the
 count of open-loop unstable poles, :attr:`LoopTransfer.open_loop_unstable_poles`.
@@ -31,7 +33,7 @@ from typing import Any, Literal
 
 import numpy as np
 import scipy.linalg as la
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize_scalar
 
 from amb_controller.laws import controller_tf
 from amb_model.machine import Machine
@@ -47,7 +49,8 @@ RPM_PER_RAD_S = 30.0 / np.pi
 class Margins:
     """Crossings of a loop L(j 2 pi f).
 
-    ``gain_crossings_hz``/``phase_margins_deg``: where |L| = 1 and 180 + arg L there.
+    ``gain_crossings_hz``/``phase_margins_deg``: where |L| = 1 and 180 - |arg L| there
+    (``crossing_phases_deg``: arg L there, in (-360, 0]).
     ``phase_crossings_hz``/``gain_margins``: where L is real and negative and 1/|L| there.
     """
 
@@ -55,6 +58,7 @@ class Margins:
     phase_margins_deg: np.ndarray
     phase_crossings_hz: np.ndarray
     gain_margins: np.ndarray
+    crossing_phases_deg: np.ndarray
 
     @property
     def phase_margin_deg(self) -> float:
@@ -91,7 +95,10 @@ def _phase_deg(L: np.ndarray | complex) -> np.ndarray:
 
 def stability_margins(L: Callable[[np.ndarray], np.ndarray], frequencies_hz) -> Margins:
     """Gain and phase margins of ``L(s)`` (``s`` complex [1/s], vectorised) found on the
-    grid ``frequencies_hz`` and refined between grid points by Brent's method."""
+    grid ``frequencies_hz`` and refined between grid points by Brent's method. Every local
+    extremum of |L| on the grid is refined first, so a resonance narrower than the grid
+    spacing that crosses |L| = 1 is not missed; a phase crossing between two grid points
+    with the same sign of Im L (two crossings within one step) can still be."""
     f = np.sort(arguments.sweep("frequencies_hz", frequencies_hz, positive=True))
 
     def at(freq):
@@ -102,11 +109,26 @@ def stability_margins(L: Callable[[np.ndarray], np.ndarray], frequencies_hz) -> 
 
     values = at(f)
     mag = np.log(np.abs(values))
+    # a sharp resonance can poke above |L| = 1 between grid points: refine every local
+    # extremum of |L| and insert it into the grid before looking for sign changes
+    grid = list(zip(f.tolist(), mag.tolist(), strict=True))
+    for i in range(1, f.size - 1):
+        for sign in (1.0, -1.0):
+            if sign * mag[i] >= sign * mag[i - 1] and sign * mag[i] >= sign * mag[i + 1]:
+                res = minimize_scalar(lambda q, sg=sign: -sg * np.log(abs(one(q))),
+                                      bounds=(f[i - 1], f[i + 1]), method="bounded",
+                                      options={"xatol": 1e-10 * f[i]})
+                grid.append((float(res.x), float(-sign * res.fun)))
+    grid.sort()
+    gf = np.array([g[0] for g in grid])
+    gm_ = np.array([g[1] for g in grid])
     gain_f, pm = [], []
-    for i in np.flatnonzero(np.sign(mag[:-1]) * np.sign(mag[1:]) < 0):
-        x = brentq(lambda q: np.log(abs(one(q))), f[i], f[i + 1], xtol=1e-12 * f[i])
+    for i in np.flatnonzero(np.sign(gm_[:-1]) * np.sign(gm_[1:]) < 0):
+        if gf[i + 1] <= gf[i]:
+            continue
+        x = brentq(lambda q: np.log(abs(one(q))), gf[i], gf[i + 1], xtol=1e-12 * gf[i])
         gain_f.append(x)
-        pm.append(180.0 + float(_phase_deg(one(x))))
+        pm.append(180.0 - abs(float(np.degrees(np.angle(one(x))))))
     # negative real axis: Im L changes sign with Re L < 0
     im = values.imag
     phase_f, gm = [], []
@@ -116,7 +138,8 @@ def stability_margins(L: Callable[[np.ndarray], np.ndarray], frequencies_hz) -> 
         if v.real < 0:
             phase_f.append(x)
             gm.append(1.0 / abs(v))
-    return Margins(np.array(gain_f), np.array(pm), np.array(phase_f), np.array(gm))
+    phases = np.array([float(_phase_deg(one(x))) for x in gain_f])
+    return Margins(np.array(gain_f), np.array(pm), np.array(phase_f), np.array(gm), phases)
 
 
 @dataclass(frozen=True)
