@@ -1,11 +1,14 @@
-"""ROS 2 node: the orbit of each bearing and the displacement time series, to rerun.
+"""ROS 2 node: the orbit of each bearing, displacements, currents and speed, to rerun.
 
-Subscribes ``/amb/sensors`` (and ``/amb/speed``). Samples are buffered in numpy arrays
-and sent with ``send_columns`` at ``flush_rate`` Hz (never one log call per sample):
-``orbit/<bearing>`` Points2D (x, y in um) and ``displacement/<axis>`` Scalars (um), on the
-timeline ``time`` (sample stamp), plus ``speed_rpm``. ``output``: a ``.rrd`` path, ``spawn``
-(native viewer) or ``web`` (gRPC + web viewer; the rerun servers are local, open the
-printed 127.0.0.1 address).
+Subscribes ``/amb/sensors``, ``/amb/currents`` and ``/amb/speed``. Samples are buffered in
+numpy arrays and sent with ``send_columns`` (never one log call per sample); entities and
+the layout (a blueprint sent with the recording) are those of
+:mod:`amb_analysis.orbit_layout`. ``output``: a ``.rrd`` path, ``spawn`` (native viewer) or
+``web`` (gRPC + web viewer; the rerun servers are local, open the printed 127.0.0.1 URL,
+which opens the live stream). A live output is sent at ``flush_rate`` Hz; a file gets
+batches of ``batch_time`` seconds of samples (or whatever arrived within ``max_delay``
+seconds), so a recording is a few large chunks that a viewer loads quickly. With
+``machine`` set, each orbit view shows its bearing's clearance circle at a fixed scale.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import ctypes
 import os
 import signal
 import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +28,19 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
+from amb_model.machine import Machine
 from amb_model.node_main import run_node
+
+from .orbit_layout import (
+    OrbitTraces,
+    bearings_of,
+    log_currents,
+    log_samples,
+    log_speed,
+    log_static,
+    orbit_blueprint,
+    web_viewer_url,
+)
 
 PARAMETERS = {
     "output": ("out/orbits.rrd", ".rrd file, 'spawn' (native viewer) or 'web' (127.0.0.1)"),
@@ -32,6 +48,11 @@ PARAMETERS = {
     "web_port": (9090, "web viewer port (output: web)"),
     "grpc_port": (9876, "rerun gRPC port (output: web)"),
     "capacity": (200000, "buffered samples before a forced flush"),
+    "machine": ("", "machine file (YAML, docs/machine_file.md): clearance circles and scale"),
+    "batch_time": (0.1, "samples per .rrd batch [s of sample time]"),
+    "max_delay": (5.0, "longest wait before a .rrd batch is written anyway [s]"),
+    "orbit_rotations": (5.0, "rotations of samples in each orbit trace [-]"),
+    "orbit_range_um": (300.0, "orbit view half-width without a machine file [um]"),
 }
 
 
@@ -61,19 +82,10 @@ class OrbitBuffer:
         return t, v
 
 
-def log_columns(rec: rr.RecordingStream, names: list[str], t: np.ndarray, v: np.ndarray) -> None:
+def log_columns(rec: rr.RecordingStream, names: list[str], t: np.ndarray, v: np.ndarray,
+                traces: OrbitTraces | None = None) -> None:
     """One send_columns per entity for a batch of samples (``v`` in m, logged in um)."""
-    times = [rr.TimeColumn("time", duration=t)]
-    um = v * 1e6
-    for j, name in enumerate(names):
-        rec.send_columns(f"displacement/{name}", indexes=times,
-                         columns=rr.Scalars.columns(scalars=um[:, j]))
-    bearings = sorted({n.rsplit(".", 1)[0] for n in names}, key=lambda b: names.index(f"{b}.x"))
-    for b in bearings:
-        ix, iy = names.index(f"{b}.x"), names.index(f"{b}.y")
-        xy = np.column_stack([um[:, ix], um[:, iy]])
-        rec.send_columns(f"orbit/{b}", indexes=times,
-                         columns=rr.Points2D.columns(positions=xy, radii=np.full(len(t), 0.05)))
+    log_samples(rec, names, t, v, traces)
 
 
 def _die_with_parent() -> None:
@@ -93,6 +105,14 @@ def rerun_binary() -> str:
     return os.path.join(os.path.dirname(rerun_cli.__file__), "rerun")
 
 
+def viewer_env() -> dict[str, str]:
+    """Environment of the viewer child: analytics off (rerun skips them on CI)."""
+    env = dict(os.environ)
+    env["CI"] = env.get("CI", "true") or "true"
+    env.pop("FORCE_RERUN_ANALYTICS", None)
+    return env
+
+
 class OrbitViewer(Node):
     def __init__(self) -> None:
         super().__init__("amb_orbit_viewer")
@@ -102,9 +122,20 @@ class OrbitViewer(Node):
         p = {n: self.get_parameter(n).value for n in PARAMETERS}
         self.rec = rr.RecordingStream("amb_orbits")
         self._server: subprocess.Popen | None = None
+        self._clearance_um: dict[str, float] = {}
+        self._bearings: list[str] = []
+        self._range_um = float(p["orbit_range_um"])
+        if str(p["machine"]):
+            m = Machine.from_yaml(str(p["machine"]))
+            self._bearings = [b.name for b in m.magnetic_bearings]
+            self._clearance_um = {b.name: b.clearance * 1e6 for b in m.magnetic_bearings
+                                  if b.clearance is not None}
+        blueprint = orbit_blueprint(self._bearings, self._clearance_um, self._range_um) \
+            if self._bearings else None
         out = str(p["output"])
+        self._live = out in ("spawn", "web")
         if out == "spawn":
-            self.rec.spawn()
+            self.rec.spawn(default_blueprint=blueprint)
         elif out == "web":
             # The SDK's own servers listen on every interface; the rerun CLI can bind
             # loopback, so the viewer runs as a child process and we stream to it.
@@ -113,19 +144,26 @@ class OrbitViewer(Node):
                 [rerun_binary(), "--serve-web", "--bind", "127.0.0.1", "--port", str(grpc),
                  "--web-viewer-port", str(web)],
                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                preexec_fn=_die_with_parent)
-            self.rec.connect_grpc(f"rerun+http://127.0.0.1:{grpc}/proxy")
-            self.get_logger().info(f"web viewer on http://127.0.0.1:{web} (loopback only)")
+                preexec_fn=_die_with_parent, env=viewer_env())
+            self.rec.connect_grpc(f"rerun+http://127.0.0.1:{grpc}/proxy",
+                                  default_blueprint=blueprint)
+            self.get_logger().info(f"web viewer (loopback only), open {web_viewer_url(web, grpc)}")
         else:
             Path(out).parent.mkdir(parents=True, exist_ok=True)
-            self.rec.save(out)
+            self.rec.save(out, default_blueprint=blueprint)
+        self._batch_time, self._max_delay = float(p["batch_time"]), float(p["max_delay"])
+        self._last_send = time.monotonic()
         self.buffer = OrbitBuffer(p["capacity"])
+        self.currents = OrbitBuffer(p["capacity"])
+        self.traces = OrbitTraces(rotations=float(p["orbit_rotations"]))
+        self._static_done = False
         self._speeds: list[tuple[float, float]] = []
         self._t_last = 0.0
         qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.create_subscription(JointState, "/amb/sensors", self._on_sample, qos)
+        self.create_subscription(JointState, "/amb/currents", self._on_current, qos)
         self.create_subscription(Float64, "/amb/speed", self._on_speed, 10)
-        self.create_timer(1.0 / float(p["flush_rate"]), self.flush)
+        self.create_timer(1.0 / float(p["flush_rate"]), self._on_timer)
 
     def _on_sample(self, msg: JointState) -> None:
         st = msg.header.stamp
@@ -133,18 +171,46 @@ class OrbitViewer(Node):
         if self.buffer.add(self._t_last, msg.name, msg.position):
             self.flush()
 
+    def _on_current(self, msg: JointState) -> None:
+        st = msg.header.stamp
+        if self.currents.add(st.sec + st.nanosec * 1e-9, msg.name, msg.effort):
+            self.flush()
+
     def _on_speed(self, msg: Float64) -> None:
         self._speeds.append((self._t_last, msg.data * 30 / np.pi))
 
+    def _on_timer(self) -> None:
+        """Live outputs: send what arrived. A file: send once a batch is full or late."""
+        if self._live or time.monotonic() - self._last_send >= self._max_delay:
+            self.flush()
+        elif self.buffer.n and self.buffer.t[self.buffer.n - 1] - self.buffer.t[0] \
+                >= self._batch_time:
+            self.flush()
+
+    def _first_batch(self, names: list[str]) -> None:
+        if not self._bearings:  # no machine file: the layout from the first message
+            self._bearings = bearings_of(names)
+            self.rec.send_blueprint(orbit_blueprint(self._bearings, self._clearance_um,
+                                                    self._range_um), make_active=True)
+        log_static(self.rec, names, self._clearance_um)
+        self._static_done = True
+
     def flush(self) -> None:
+        self._last_send = time.monotonic()
         if self.buffer.n:
+            if not self._static_done:
+                self._first_batch(self.buffer.names)
             t, v = self.buffer.take()
-            log_columns(self.rec, self.buffer.names, t, v)
+            if self._speeds:
+                self.traces.speed = self._speeds[-1][1] * np.pi / 30
+            log_columns(self.rec, self.buffer.names, t, v, self.traces)
+        if self.currents.n:
+            t, i = self.currents.take()
+            log_currents(self.rec, self.currents.names, t, i)
         if self._speeds:
             s = np.array(self._speeds)
             self._speeds.clear()
-            self.rec.send_columns("speed_rpm", indexes=[rr.TimeColumn("time", duration=s[:, 0])],
-                                  columns=rr.Scalars.columns(scalars=s[:, 1]))
+            log_speed(self.rec, s[:, 0], s[:, 1])
 
     def close(self) -> None:
         self.flush()
