@@ -1,6 +1,6 @@
 """Calibrate a reconstructed rotor to the numerical example of the paper (issue 5).
 
-The paper (shared/seed/amb_control_loop_paper.md, "NUMERICAL EXAMPLE") gives results
+The paper (Genta et al., see docs/paper/README.md, "NUMERICAL EXAMPLE") gives results
 but neither the geometry nor the controller gains of its electric motor on a five-axis
 magnetic suspension. This tool starts from a documented, physically plausible layout
 (INITIAL below), fits 13 parameters to the paper's 18 published numbers with

@@ -1,6 +1,6 @@
 """`make paper`: the paper's numerical example on config/machines/five_axis_motor.yaml.
 
-Writes docs/paper/: README.md (report), fig3_modes.md tables inside it, PNG figures
+Writes docs/paper/: README.md (report, the Fig. 3 mode tables inside it), PNG figures
 (Campbell + decay of Fig. 4, eigen loci of Fig. 5, unbalance response of Fig. 6,
 retained-modes study). Reads the YAML only; the calibration is tools/calibrate_paper.py.
 """

@@ -1,6 +1,6 @@
 # Small AMB test rig: a 0.56 m steel shaft, Ø 40 mm, with a central disk, held by two
 # radial magnetic bearings near the ends. Each sensor sits 40 mm outboard of its
-# actuator (slightly non-collocated). SI units (API.md).
+# actuator (slightly non-collocated). SI units (docs/machine_file.md).
 #
 # Actuator (eq. 7): ki = 4 K i0 / c^2 = 150 N/A, ks = 4 K i0^2 / c^3 = 8.3e5 N/m.
 # Loop (i_c = ka * C(s) * ksens * y, all gains positive restores):

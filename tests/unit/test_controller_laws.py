@@ -19,7 +19,7 @@ from amb_controller import (
     series,
 )
 
-# Times of the API.md machine example (Ti 50 ms, Td 1.5 ms, tau_d 0.15 ms, amplifier 0.159 ms)
+# Times of the docs/machine_file.md example (Ti 50 ms, Td 1.5 ms, tau_d 0.15 ms, amplifier 0.159 ms)
 # with a non-unit kc so that a dropped gain would show.
 KC, TI, TD, TAU_D = 1.7, 0.05, 1.5e-3, 1.5e-4
 KA, TAU_A = 1.0, 1.59e-4

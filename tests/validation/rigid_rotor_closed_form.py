@@ -2,7 +2,7 @@
 
 Independent of the project code (numpy/scipy only). The derivation is in
 ``rigid_rotor_amb.md`` next to this file; equation numbers (eq. N) are the
-paper's (shared/seed/amb_control_loop_paper.md), (Dn) are the derivation's.
+paper's (Genta et al., see README.md), (Dn) are the derivation's.
 
 Conventions: z = x + j y, phi = phi_y - j phi_x = dz/dz_axial, q = q0 e^{st},
 M q'' + (C - j Omega G) q' + K q = F, bearing force F = -ki i_c + ks z (eq. 7),

@@ -1,6 +1,6 @@
 """Campbell diagram: mode tracking, labels and critical speeds against closed forms.
 
-Rigid gyroscopic rotor of VALIDATION.md case 3 (Friswell et al., Example 3.5.1 data):
+Rigid gyroscopic rotor of docs/validation.md case 3 (Friswell et al., Example 3.5.1 data):
 m = 122.7 kg, Jp = 0.6134, Jt = 2.8625 kg m^2 at mid-span, springs k = 1 MN/m at
 a = +-0.25 m, shaft numerically rigid and light. Forward whirl lines meet 1x at
 - cylindrical: Omega = sqrt(2 k / m) = 127.67 rad/s,

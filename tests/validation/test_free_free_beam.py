@@ -1,4 +1,4 @@
-"""Free-free uniform Euler-Bernoulli beam (VALIDATION.md case 2): checks the element, Guyan
+"""Free-free uniform Euler-Bernoulli beam (docs/validation.md case 2): checks the element, Guyan
 condensation and modal truncation.
 
 Steel E = 211 GPa, nu = 0.3, rho = 7810 kg/m^3; solid OD 50 mm, L = 1.5 m, no supports.
@@ -22,8 +22,8 @@ E, NU, RHO = 2.11e11, 0.3, 7810.0
 OD, LENGTH = 0.05, 1.5
 AREA, INERTIA = np.pi * OD**2 / 4, np.pi * OD**4 / 64
 BETA_L = np.array([4.7300, 7.8532, 10.9956])  # roots of cos(bL) cosh(bL) = 1
-REFERENCE = np.array([646.06, 1780.89, 3491.26])  # rad/s, VALIDATION.md case 2
-TOL = 1e-3  # VALIDATION.md: 0.1 % "with enough elements"
+REFERENCE = np.array([646.06, 1780.89, 3491.26])  # rad/s, docs/validation.md case 2
+TOL = 1e-3  # docs/validation.md: 0.1 % "with enough elements"
 N_ELEMENTS = 16  # mode 3 error 1.5e-4 (full) / 2.5e-4 (Guyan); 12 elements give 4.6e-4 / 9.0e-4
 
 

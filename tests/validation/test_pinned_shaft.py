@@ -1,7 +1,7 @@
-"""Pinned-pinned uniform shaft against closed forms (VALIDATION.md case 1).
+"""Pinned-pinned uniform shaft against closed forms (docs/validation.md case 1).
 
 Shaft: solid, OD 0.2 m, L = 1.0 m, E = 211 GPa, G = 81.2 GPa (so nu = E/(2G) - 1 =
-0.2993), rho = 7810 kg/m^3; k_n = n pi / L. Reference values are VALIDATION.md's; the
+0.2993), rho = 7810 kg/m^3; k_n = n pi / L. Reference values are docs/validation.md's; the
 Timoshenko and spinning roots are also recomputed here from their dispersion relations so a
 typo in either place shows up.
 
@@ -38,7 +38,7 @@ NU = E / (2 * G) - 1  # 0.2993
 AREA, INERTIA = np.pi * OD**2 / 4, np.pi * OD**4 / 64
 K_SUPPORT = 1.0e14  # N/m, "pinned": see module docstring
 N_ELEMENTS = 40
-TOL = 1e-3  # VALIDATION.md: 0.1 %
+TOL = 1e-3  # docs/validation.md: 0.1 %
 
 
 def pinned_shaft(theory: str, n: int = N_ELEMENTS, k_support: float = K_SUPPORT,
@@ -86,7 +86,7 @@ def spinning_rayleigh_closed_form(n: int, speed: float) -> tuple[float, float]:
     return (-b + root) / (2 * a), (b + root) / (2 * a)
 
 
-# VALIDATION.md case 1, rad/s
+# docs/validation.md case 1, rad/s
 REFERENCE = {
     "euler_bernoulli": (2564.99, 10259.96),  # k^2 sqrt(EI / rho A)
     "rayleigh": (2533.92, 9788.29),  # (rho A + rho I k^2) w^2 = EI k^4
@@ -112,7 +112,7 @@ def test_the_reference_values_solve_their_dispersion_relations():
 def test_first_two_pinned_frequencies_match_the_closed_form_of_each_beam_theory(theory):
     s = aa.eigenvalues(pinned_shaft(theory), 0.0, closed_loop=False)
     fwd, bwd = forward(s), backward(s)
-    assert fwd[:2] == pytest.approx(REFERENCE[theory], rel=TOL)  # VALIDATION.md case 1
+    assert fwd[:2] == pytest.approx(REFERENCE[theory], rel=TOL)  # docs/validation.md case 1
     # at rest every undamped mode is the pair +-j omega: backward equals forward
     assert bwd[:2] == pytest.approx(fwd[:2], rel=1e-9)
     assert np.max(np.abs(s.real)) < 1e-6 * np.max(np.abs(s.imag))  # undamped
@@ -127,7 +127,7 @@ def test_rotary_inertia_and_shear_each_lower_the_pinned_frequencies():
 
 @pytest.mark.parametrize(
     ("rpm", "ref_backward", "ref_forward"),
-    [(10_000, 2508.83, 2559.26), (30_000, 2459.40, 2610.70)],  # VALIDATION.md case 1, rad/s
+    [(10_000, 2508.83, 2559.26), (30_000, 2459.40, 2610.70)],  # docs/validation.md case 1, rad/s
 )
 def test_spinning_rayleigh_shaft_splits_into_backward_and_forward_whirl_as_the_closed_form_says(
         rpm, ref_backward, ref_forward):

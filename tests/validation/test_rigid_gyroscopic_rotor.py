@@ -1,4 +1,4 @@
-"""Rigid gyroscopic rotor on two springs (VALIDATION.md case 3; Friswell et al., Dynamics of
+"""Rigid gyroscopic rotor on two springs (docs/validation.md case 3; Friswell et al., Dynamics of
 Rotating Machines, Example 3.5.1 data).
 
 m = 122.7 kg, Jp = 0.6134, Jt = 2.8625 kg m^2 at mid-span, isotropic springs k = 1 MN/m at
@@ -29,7 +29,7 @@ M, JP, JT = 122.7, 0.6134, 2.8625  # kg, kg m^2 (Friswell Example 3.5.1)
 K, A = 1.0e6, 0.25  # N/m, m
 E_SHAFT, RHO_SHAFT = 2.11e14, 0.781  # 1e3 x steel stiffness, 1e-4 x steel density
 OD, SPAN = 0.05, 2 * A
-TOL = 1e-3  # VALIDATION.md: 0.1 %
+TOL = 1e-3  # docs/validation.md: 0.1 %
 
 
 def rigid_rotor(guyan: bool = False, n_modes: int | None = None) -> Machine:

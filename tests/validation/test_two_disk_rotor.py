@@ -1,5 +1,5 @@
 """Two-disk rotor of Friswell et al., Dynamics of Rotating Machines, Example 5.9.1
-(VALIDATION.md case 4).
+(docs/validation.md case 4).
 
 Shaft 1.5 m, solid OD 50 mm, 6 equal Timoshenko elements (one schema section of length
 1.5 m split with n = 6), E = 211 GPa, G = 81.2 GPa (both given, so nu = E/(2G) - 1 = 0.2993
@@ -21,7 +21,7 @@ import amb_analysis as aa
 from amb_model.machine import Machine
 
 RPM = np.pi / 30.0
-TOL = 1e-3  # VALIDATION.md: 0.1 % (the book's rounding)
+TOL = 1e-3  # docs/validation.md: 0.1 % (the book's rounding)
 # Friswell Example 5.9.1, rad/s
 AT_REST = np.array([86.66, 274.31, 716.79])  # each twice, backward and forward
 AT_4000_RPM = np.array([85.39, 87.80, 251.78, 294.71, 600.18, 827.08])

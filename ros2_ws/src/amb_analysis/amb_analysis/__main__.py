@@ -116,7 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Closed-loop analyses of a rotor on active magnetic bearings.",
     )
     p.add_argument("command", choices=COMMANDS)
-    p.add_argument("machine", type=Path, help="machine description (YAML, see API.md)")
+    p.add_argument("machine", type=Path,
+                   help="machine description (YAML, see docs/machine_file.md)")
     p.add_argument("--speeds", nargs=3, type=float, metavar=("START_RPM", "STOP_RPM", "N"),
                    help="speed sweep [rpm] (default 0 20000 41; unbalance 0 20000 201)")
     p.add_argument("--nodes", nargs="+", type=int,

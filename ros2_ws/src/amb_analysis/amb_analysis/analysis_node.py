@@ -26,7 +26,7 @@ from amb_model.node_main import run_node
 RPM = math.pi / 30
 
 PARAMETERS = {
-    "machine": ("", "machine description file (YAML, API.md)"),
+    "machine": ("", "machine description file (YAML, docs/machine_file.md)"),
     "output_dir": ("out/analysis", "every result file goes under this directory"),
     "speed_min_rpm": (0.0, "sweep start [rpm]"),
     "speed_max_rpm": (30000.0, "sweep end [rpm]"),

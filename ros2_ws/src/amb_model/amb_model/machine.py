@@ -1,6 +1,6 @@
 """The machine description: one YAML file read by every node and every analysis.
 
-The schema is the public contract of ``shared/API.md``. SI units throughout
+The schema is the public contract of ``docs/machine_file.md``. SI units throughout
 (m, kg, s, N, A, V). Bad input raises :class:`MachineError`, a ``ValueError``
 whose message names the offending field by its path, for example
 ``magnetic_bearings[1].sensor.tau: must be >= 0, got -1e-05``.
@@ -272,7 +272,7 @@ class ModelSettings(_Section):
 
 
 class Machine(_Section):
-    """A validated machine description (API.md).
+    """A validated machine description (docs/machine_file.md).
 
     Build with :meth:`from_yaml` or :meth:`from_dict`.
     """
@@ -351,7 +351,7 @@ class Machine(_Section):
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Machine:
-        """Validate a dict of the API.md shape; raises :class:`MachineError`."""
+        """Validate a dict of the docs/machine_file.md shape; raises :class:`MachineError`."""
         if not isinstance(data, dict):
             raise MachineError(f"machine: expected a mapping, got {type(data).__name__}")
         try:

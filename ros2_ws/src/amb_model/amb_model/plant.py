@@ -40,7 +40,7 @@ def reduce(model: MechanicalModel, guyan: bool = True, n_modes: int | None = Non
     """Guyan condensation onto the translations (if asked), then the modal basis.
 
     The modes come from the non-rotating mechanical model with passive supports and
-    without the bearings' negative stiffness (API.md).
+    without the bearings' negative stiffness (docs/conventions.md).
     """
     T = guyan_transformation(model.K, model.master_dofs) if guyan else np.eye(model.n_dofs)
     basis = modal_basis(project(T, model.M), project(T, model.K), n_modes)
