@@ -1,5 +1,6 @@
 """The machine schema (docs/machine_file.md): bad input raises MachineError naming the field
-path and what was expected; good input loads the same from YAML and from a dict, with derived values."""
+path and what was expected; good input loads the same from YAML and from a dict, with derived
+values."""
 
 from __future__ import annotations
 
