@@ -31,7 +31,9 @@ def demo_signals():
     t = np.arange(N) * DT
     omega = TOP_RPM * np.pi / 30 * t / t[-1]  # rad/s, linear run-up
     phase = np.cumsum(omega) * DT
-    amp = 20e-6 + 60e-6 * np.exp(-((omega - 600.0) / 120.0) ** 2)  # a resonance at ~5700 rpm
+    # orbit radius: a resonance at ~5700 rpm on a slow rise to 50 um at the end (so the
+    # last orbit, 50 um, tells the end of the run from any earlier moment)
+    amp = 10e-6 + 40e-6 * t / t[-1] + 60e-6 * np.exp(-((omega - 600.0) / 120.0) ** 2)
     v = np.empty((N, 4))
     for k, lag in enumerate((0.0, 0.3)):
         v[:, 2 * k] = amp * np.cos(phase - lag)

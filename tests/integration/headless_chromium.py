@@ -29,7 +29,7 @@ def chromium_binary() -> str | None:
 
 
 class Chromium:
-    def __init__(self, width: int = 1600, height: int = 1000) -> None:
+    def __init__(self, width: int = 1280, height: int = 800) -> None:
         binary = chromium_binary()
         if binary is None:
             raise FileNotFoundError("chromium not found")

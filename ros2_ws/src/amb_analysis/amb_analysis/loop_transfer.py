@@ -244,15 +244,27 @@ def loop_transfer(machine: Machine, bearing: str, frequencies_hz, speed: float =
     f = np.sort(arguments.sweep("frequencies_hz", frequencies_hz, positive=True))
     speed = arguments.value("speed", speed)
     A, B, C = broken_loop(machine, bearing, speed, axis)
+    # modal form, once: C (sI - A)^-1 B = sum_k (C v_k)(w_k B) / (s - lambda_k); checked
+    # against direct solves at a few frequencies below (falls back to solves if it drifts)
+    lam, V = la.eig(A)
+    cv, wb = C @ V, la.solve(V, B)
     eye = np.eye(A.shape[0])
+
+    def L_direct(s):
+        s = np.atleast_1d(np.asarray(s, dtype=complex))
+        return np.array([-(C @ la.solve(x * eye - A, B, check_finite=False)) for x in s])
     ctrl = machine.bearing(bearing).controller
     law = controller_tf(ctrl.pid.model_dump() if ctrl.pid else None,
                         ctrl.tf.model_dump() if ctrl.tf else None)
 
-    def L_at(s):
+    def L_modal(s):
         s = np.atleast_1d(np.asarray(s, dtype=complex))
-        out = np.array([-(C @ la.solve(x * eye - A, B, check_finite=False)) for x in s])
-        return out
+        return -((cv * wb)[None, :] / (s[:, None] - lam[None, :])).sum(axis=1)
+
+    probe = 2j * np.pi * f[np.linspace(0, f.size - 1, min(f.size, 7)).astype(int)]
+    ref = L_direct(probe)
+    L_at = L_modal if np.allclose(L_modal(probe), ref, rtol=1e-9, atol=1e-12 * np.abs(ref).max()) \
+        else L_direct
 
     with sweep_warnings("loop_transfer"):
         L = L_at(2j * np.pi * f)

@@ -17,7 +17,7 @@ Entities, all on the timeline ``time`` (the sample stamp):
 The blueprint (:func:`orbit_blueprint`), sent with every recording: per bearing a 2D view
 of its trace and clearance circle with a fixed scale (1.1 times the clearance, or
 ``range_um``), then the displacements [µm], control currents [A] and speed [rpm] as time
-series. Data go in with ``send_columns`` (one chunk per call and entity): the caller
+series; the time cursor follows the newest sample. Data go in with ``send_columns`` (one chunk per call and entity): the caller
 decides how large each batch is, and so how many chunks a recording holds.
 """
 
@@ -59,8 +59,13 @@ def orbit_blueprint(bearings: list[str], clearance_um: dict[str, float] | None =
         rrb.TimeSeriesView(name="control current [A]", origin="current"),
         rrb.TimeSeriesView(name="spin speed [rpm]", origin="speed_rpm"),
     )
+    # "following": the time cursor stays on the newest sample, so a finished recording
+    # opens at its end (not played from the start) and a live one shows the present
     return rrb.Blueprint(rrb.Horizontal(rrb.Vertical(*orbits), plots, column_shares=[1, 2]),
-                         collapse_panels=True)
+                         rrb.BlueprintPanel(state="collapsed"),
+                         rrb.SelectionPanel(state="collapsed"),
+                         rrb.TimePanel(state="collapsed", timeline="time",
+                                       play_state="following"))
 
 
 def log_static(rec: rr.RecordingStream, names: list[str],
@@ -77,6 +82,9 @@ def log_static(rec: rr.RecordingStream, names: list[str],
                 rr.LineStrips2D([np.column_stack([r * np.cos(t), r * np.sin(t)])],
                                 colors=[120, 120, 120], labels=f"clearance {r:.0f} µm"),
                 static=True)
+    # rec.log goes through rerun's batcher, send_columns does not: flush, so the names and
+    # circles come first in the file and a viewer has them before the samples
+    rec.flush(timeout_sec=5.0)
 
 
 class OrbitTraces:
