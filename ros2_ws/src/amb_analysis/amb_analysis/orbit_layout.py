@@ -42,18 +42,23 @@ def bearings_of(names: list[str]) -> list[str]:
     return out
 
 
+def orbit_views(bearings: list[str], clearance_um: dict[str, float] | None = None,
+                range_um: float = 300.0) -> list[tuple[str, list[str], float]]:
+    """(name, entities, half width [µm]) of each bearing's orbit view: fixed to 1.1 x its
+    clearance, else to ``range_um``."""
+    clearance_um = clearance_um or {}
+    return [(f"orbit {b} [µm] (x right, y down)", [f"orbit_trace/{b}", f"clearance/{b}"],
+             1.1 * clearance_um.get(b, range_um)) for b in bearings]
+
+
 def orbit_blueprint(bearings: list[str], clearance_um: dict[str, float] | None = None,
                     range_um: float = 300.0) -> rrb.Blueprint:
-    """The layout: orbit views side by side above the displacement, current and speed
-    plots. Each orbit view is fixed to +-1.1 x its bearing's clearance (else +-range_um)."""
-    clearance_um = clearance_um or {}
-    orbits = []
-    for b in bearings:
-        r = 1.1 * clearance_um.get(b, range_um)
-        orbits.append(rrb.Spatial2DView(
-            name=f"orbit {b} [µm] (x right, y down)", origin="/",
-            contents=[f"orbit_trace/{b}", f"clearance/{b}"],
-            visual_bounds=rrb.VisualBounds2D(x_range=[-r, r], y_range=[-r, r])))
+    """The layout: orbit views (:func:`orbit_views`) beside the displacement, current and
+    speed plots."""
+    orbits = [rrb.Spatial2DView(name=name, origin="/", contents=contents,
+                                visual_bounds=rrb.VisualBounds2D(x_range=[-r, r],
+                                                                 y_range=[-r, r]))
+              for name, contents, r in orbit_views(bearings, clearance_um, range_um)]
     plots = rrb.Vertical(
         rrb.TimeSeriesView(name="displacement at the sensors [µm]", origin="displacement"),
         rrb.TimeSeriesView(name="control current [A]", origin="current"),
@@ -90,6 +95,8 @@ def log_static(rec: rr.RecordingStream, names: list[str],
 class OrbitTraces:
     """Recent samples of each bearing, cut into line strips of the last few rotations.
 
+    The strip at time ``ts`` holds the samples with ``ts - window < t <= ts``.
+
     ``rotations`` turns at the current spin speed make one strip, clipped to
     [``min_window``, ``max_window``] seconds (at rest: ``max_window``); one strip every
     ``period`` seconds of sample time, each with at most ``max_points`` points.
@@ -103,7 +110,8 @@ class OrbitTraces:
         self.speed = 0.0  # rad/s, set by the caller as speed messages arrive
         self._t = np.empty(0)
         self._xy: dict[str, np.ndarray] = {}
-        self._next: float | None = None
+        self._t0: float | None = None
+        self._k = 0  # strip k at t0 + k period (no summed round-off)
 
     def window(self) -> float:
         """Seconds of samples in one strip at the current speed."""
@@ -120,12 +128,12 @@ class OrbitTraces:
         self._t = np.concatenate([self._t, t])
         for b, v in xy.items():
             self._xy[b] = np.concatenate([self._xy.get(b, np.empty((0, 2))), v])
-        if self._next is None:
-            self._next = float(t[0])
+        if self._t0 is None:
+            self._t0 = float(t[0])
         times = []
-        while self._next <= self._t[-1]:
-            times.append(self._next)
-            self._next += self.period
+        while (ts := self._t0 + self._k * self.period) <= self._t[-1]:
+            times.append(ts)
+            self._k += 1
         w = self.window()
         strips: dict[str, list[np.ndarray]] = {b: [] for b in xy}
         for ts in times:
