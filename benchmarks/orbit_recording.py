@@ -31,14 +31,15 @@ def demo_signals():
     t = np.arange(N) * DT
     omega = TOP_RPM * np.pi / 30 * t / t[-1]  # rad/s, linear run-up
     phase = np.cumsum(omega) * DT
-    # orbit radius: a resonance at ~5700 rpm on a slow rise to 50 um at the end (so the
-    # last orbit, 50 um, tells the end of the run from any earlier moment)
-    amp = 10e-6 + 40e-6 * t / t[-1] + 60e-6 * np.exp(-((omega - 600.0) / 120.0) ** 2)
+    # orbit radius: a resonance at ~5700 rpm on a slow rise to 60 um at the end; the
+    # radius stays below 55 um before 0.9 s, so the last orbit tells the end of the run
+    amp = 10e-6 + 50e-6 * t / t[-1] + 20e-6 * np.exp(-((omega - 600.0) / 120.0) ** 2)
     v = np.empty((N, 4))
     for k, lag in enumerate((0.0, 0.3)):
         v[:, 2 * k] = amp * np.cos(phase - lag)
         v[:, 2 * k + 1] = amp * np.sin(phase - lag) - 100e-6 * np.exp(-t / 0.05)
     i = 0.3 * v / 60e-6
+    assert amp[t < 0.9].max() < 55e-6 < 59e-6 < amp[-1] * (1 + 1e-9)
     ts = t[::500]
     return t, v, i, ts, omega[::500] * 30 / np.pi
 
