@@ -44,9 +44,8 @@ def demo_signals():
     return t, v, i, ts, omega[::500] * 30 / np.pi
 
 
-def write(path: Path, batch: int, traces: bool) -> Path:
-    import rerun as rr
-
+def log_all(rec, batch: int, traces: bool = True) -> None:
+    """Log the signals to ``rec`` in batches of ``batch`` samples (the layout first)."""
     from amb_analysis.orbit_layout import (
         OrbitTraces,
         log_currents,
@@ -56,13 +55,10 @@ def write(path: Path, batch: int, traces: bool) -> Path:
         orbit_blueprint,
     )
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    rec = rr.RecordingStream("amb_orbits")
-    rec.save(path, default_blueprint=orbit_blueprint(["A", "B"], CLEARANCE_UM)
-             if traces else None)
     t, v, i, ts, rpm = demo_signals()
     tr = OrbitTraces() if traces else None
     if traces:
+        rec.send_blueprint(orbit_blueprint(["A", "B"], CLEARANCE_UM))
         log_static(rec, NAMES, CLEARANCE_UM)
     for k in range(0, N, batch):
         sl = slice(k, k + batch)
@@ -74,6 +70,19 @@ def write(path: Path, batch: int, traces: bool) -> Path:
         m = (ts >= t[sl][0]) & (ts <= t[sl][-1])
         if m.any():
             log_speed(rec, ts[m], rpm[m])
+
+
+def write(path: Path, batch: int, traces: bool) -> Path:
+    """A file: ``log_all`` into ``path``."""
+    import rerun as rr
+
+    from amb_analysis.orbit_layout import orbit_blueprint
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = rr.RecordingStream("amb_orbits")
+    rec.save(path, default_blueprint=orbit_blueprint(["A", "B"], CLEARANCE_UM)
+             if traces else None)
+    log_all(rec, batch, traces)
     rec.flush(timeout_sec=30.0)
     rec.disconnect()
     return path

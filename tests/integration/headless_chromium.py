@@ -120,8 +120,10 @@ class Chromium:
     def open(self, url: str) -> None:
         self.call("Page.navigate", url=url)
 
-    def screenshot(self) -> bytes:
-        return base64.b64decode(self.call("Page.captureScreenshot", format="png")["data"])
+    def screenshot(self, timeout: float = 180.0) -> bytes:
+        """A PNG of the page (software rendering on a loaded machine can take a while)."""
+        return base64.b64decode(self.call("Page.captureScreenshot", timeout=timeout,
+                                          format="png")["data"])
 
     def close(self) -> None:
         try:

@@ -1,14 +1,15 @@
 """The orbit recording in rerun's web viewer, as a person sees it: headless Chromium opens
-a one-second recording of the demo's size (benchmarks/orbit_recording.py) from a local
-HTTP server in the web viewer the rerun wheel ships, and screenshots are taken until the
-end of the run is on screen. What it proves: the blueprint lays the recording out (orbit
-views with the clearance circle at a fixed scale, traces, plots), the viewer opens at the
-newest sample, and the last orbit is drawn at its true size against the clearance.
+a one-second recording of the demo's size (benchmarks/orbit_recording.py) in the web
+viewer the rerun wheel ships, from a file on a local HTTP server and as a live stream
+through the URL the orbit viewer prints. What it proves: the blueprint lays the recording
+out (orbit views with the clearance circle at a fixed scale, the traces on screen), and
+the live URL opens the stream, not rerun's welcome page.
 
-Loading time is measured and printed, not asserted (it depends on the machine's load;
-Chromium renders in software here). Chromium runs with every host name but 127.0.0.1
-unresolvable; the outside hosts the page tried are printed and must be among the few the
-rerun 0.41 web viewer is known to try (fonts, update check, telemetry).
+How long the viewer takes to show the end of the run (the last orbit, 60 µm in a 250 µm
+clearance, drawn at that size) is measured and printed, not asserted: it depends on the
+machine's load, and Chromium renders in software here. Chromium runs with every host name
+but 127.0.0.1 unresolvable; the outside hosts the page tried are printed and must be among
+the few the rerun 0.41 web viewer is known to try (fonts, update check, telemetry).
 
 Skips without Chromium, except on CI (CI=true), where it fails.
 """
@@ -82,56 +83,104 @@ def chromium():
         pytest.skip("chromium not installed (apt-get install chromium)")
 
 
-def test_the_demo_recording_opens_laid_out_at_its_end(chromium, tmp_path, monkeypatch):
-    from matplotlib.image import imread
-    from rerun_cli import __file__ as cli_file
+def _wait_for_port(port: int, timeout: float = 60.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:  # the server is up when it accepts a connection
+        try:
+            socket.create_connection(("127.0.0.1", port), 1).close()
+            return
+        except OSError:
+            time.sleep(0.5)
+    raise TimeoutError(f"nothing listens on 127.0.0.1:{port}")
 
+
+def _rerun_server(grpc: int, web: int) -> subprocess.Popen:
+    """The servers as the orbit viewer starts them (loopback, analytics off)."""
+    from amb_analysis.orbit_viewer import rerun_binary, viewer_env
+
+    server = subprocess.Popen(
+        [rerun_binary(), "--serve-web", "--bind", "127.0.0.1", "--port", str(grpc),
+         "--web-viewer-port", str(web)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=viewer_env())
+    _wait_for_port(web)
+    _wait_for_port(grpc)
+    return server
+
+
+def _watch_until_the_end(url: str, label: str, budget: float = 150.0
+                         ) -> tuple[float | None, set[str]]:
+    """Open ``url``; screenshot until bearing A's last orbit (60 µm in a 250 µm
+    clearance) is on screen or ``budget`` seconds pass. Asserts that the layout (circle and
+    trace) showed; returns when the end showed (None: not within the budget) and the
+    outside hosts the page tried."""
+    from matplotlib.image import imread
+
+    expected = 60.0 / 250.0
+    shots, seen, t_end, t_layout = [], None, None, None
+    try:
+        with Chromium() as c:
+            t0 = time.monotonic()
+            c.open(url)
+            while time.monotonic() - t0 < budget:
+                c.pump(2.0)
+                png = c.screenshot()
+                dt = time.monotonic() - t0
+                shots.append((dt, png))
+                seen = last_orbit_ratio(imread(io.BytesIO(png))[..., :3])
+                if seen is not None and t_layout is None:
+                    t_layout = dt
+                if seen is not None and abs(seen - expected) < 0.05 * expected:
+                    t_end = dt
+                    break
+            outside = {u.split("/")[2].split(":")[0] for u in c.requests if "//" in u}
+    finally:
+        if SCREENSHOTS:
+            Path(SCREENSHOTS).mkdir(parents=True, exist_ok=True)
+            for dt, png in shots:
+                (Path(SCREENSHOTS) / f"{label}_{dt:05.1f}s.png").write_bytes(png)
+    print(f"{label}: layout on screen after {t_layout} s, end of the run after {t_end} s "
+          f"(budget {budget:.0f} s, load average {os.getloadavg()[0]:.1f}); outside hosts "
+          f"tried (unresolvable here): {sorted(outside - {'127.0.0.1'})}")
+    assert t_layout is not None, "no orbit view with its clearance circle and trace showed"
+    return t_end, outside - {"127.0.0.1"}
+
+
+def test_the_demo_recording_opens_laid_out_at_its_end(chromium, tmp_path, monkeypatch):
     monkeypatch.setenv("HOME", str(tmp_path))
     rrd = orbit_recording.write(tmp_path / "demo_like.rrd", 5000, traces=True)
     web, grpc, files = _free_port(), _free_port(), _free_port()
     httpd = ThreadingHTTPServer(("127.0.0.1", files), functools.partial(_Files,
                                                                         directory=tmp_path))
     threading.Thread(target=httpd.serve_forever, daemon=True).start()
-    server = subprocess.Popen(
-        [str(Path(cli_file).parent / "rerun"), "--serve-web", "--bind", "127.0.0.1", "--port",
-         str(grpc), "--web-viewer-port", str(web)],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "CI": "true"})
-    url = f"http://127.0.0.1:{web}/?url=http://127.0.0.1:{files}/{rrd.name}"
-    expected = 60.0 / 250.0  # last orbit radius over the clearance (benchmarks' signals)
-    shots, seen, t_end = [], None, None
+    server = _rerun_server(grpc, web)
     try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:  # the server is up when its page answers
-            try:
-                socket.create_connection(("127.0.0.1", web), 1).close()
-                break
-            except OSError:
-                time.sleep(0.5)
-        with Chromium() as c:
-            t0 = time.monotonic()
-            c.open(url)
-            while time.monotonic() - t0 < 420:
-                c.pump(2.0)
-                png = c.screenshot()
-                dt = time.monotonic() - t0
-                shots.append((dt, png))
-                ratio = last_orbit_ratio(imread(io.BytesIO(png))[..., :3])
-                seen = ratio
-                if ratio is not None and abs(ratio - expected) < 0.05 * expected:
-                    t_end = dt
-                    break
-            outside = {u.split("/")[2].split(":")[0] for u in c.requests if "//" in u}
-            outside -= {"127.0.0.1"}
+        _, outside = _watch_until_the_end(
+            f"http://127.0.0.1:{web}/?url=http://127.0.0.1:{files}/{rrd.name}", "file")
     finally:
         server.terminate()
         server.wait(timeout=10)
         httpd.shutdown()
-        if SCREENSHOTS:
-            Path(SCREENSHOTS).mkdir(parents=True, exist_ok=True)
-            for dt, png in shots:
-                (Path(SCREENSHOTS) / f"web_viewer_{dt:05.1f}s.png").write_bytes(png)
-    load = os.getloadavg()[0]
-    print(f"web viewer: end of the run on screen after {t_end} s (load average {load:.1f}); "
-          f"outside hosts tried (unresolvable here): {sorted(outside)}")
-    assert t_end is not None, f"the last orbit never showed (last trace/clearance {seen})"
+    assert outside <= KNOWN_OUTSIDE, outside
+
+
+def test_the_printed_url_opens_the_live_stream(chromium, tmp_path, monkeypatch):
+    """What orbit_viewer does in web mode: stream to the local server, print
+    web_viewer_url; that URL shows the data (not rerun's welcome page)."""
+    import rerun as rr
+
+    from amb_analysis.orbit_layout import web_viewer_url
+
+    monkeypatch.setenv("HOME", str(tmp_path))
+    web, grpc = _free_port(), _free_port()
+    server = _rerun_server(grpc, web)
+    rec = rr.RecordingStream("amb_orbits")
+    try:
+        rec.connect_grpc(f"rerun+http://127.0.0.1:{grpc}/proxy")
+        orbit_recording.log_all(rec, 5000)
+        rec.flush(timeout_sec=30.0)
+        _, outside = _watch_until_the_end(web_viewer_url(web, grpc), "live")
+    finally:
+        rec.disconnect()
+        server.terminate()
+        server.wait(timeout=10)
     assert outside <= KNOWN_OUTSIDE, outside

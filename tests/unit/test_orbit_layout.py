@@ -49,8 +49,8 @@ def test_a_trace_window_is_clipped_and_decimated():
 
 def test_blueprint_fixes_each_orbit_view_to_its_clearance():
     views = ol.orbit_views(["A", "B"], {"A": 250.0})
-    assert views == [("orbit A [µm] (x right, y down)", ["orbit_trace/A", "clearance/A"], 275.0),
-                     ("orbit B [µm] (x right, y down)", ["orbit_trace/B", "clearance/B"],
+    assert views == [("orbit A [µm], clearance 250 µm", ["orbit_trace/A", "clearance/A"], 275.0),
+                     ("orbit B [µm], no clearance given", ["orbit_trace/B", "clearance/B"],
                       pytest.approx(330.0))]  # no clearance known: range_um
     import rerun.blueprint as rrb
 

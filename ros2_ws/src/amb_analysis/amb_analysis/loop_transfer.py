@@ -21,8 +21,8 @@ L on -1 there (for a stable open loop this is the textbook ``180 deg + arg L``; 
 open-loop unstable plant of an AMB the direction carries no meaning); every crossing of
 the negative real axis gives a gain margin ``1/|L|`` (> 1: gain may rise by that factor;
 < 1: gain may fall by it, the lower margin of an open-loop-unstable plant). The Nyquist
-criterion needs the
-count of open-loop unstable poles, :attr:`LoopTransfer.open_loop_unstable_poles`.
+criterion needs the count of open-loop unstable poles,
+:attr:`LoopTransfer.open_loop_unstable_poles`.
 """
 
 from __future__ import annotations

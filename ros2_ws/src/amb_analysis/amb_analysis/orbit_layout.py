@@ -14,12 +14,12 @@ Entities, all on the timeline ``time`` (the sample stamp):
 ``speed_rpm``                           Scalars [rpm]
 ======================================  ===============================================
 
-The blueprint (:func:`orbit_blueprint`), sent with every recording: per bearing a 2D view
-of its trace and clearance circle with a fixed scale (1.1 times the clearance, or
+The blueprint (:func:`orbit_blueprint`), sent with every recording: per bearing a 2D view of
+its trace and clearance circle with a fixed scale (1.1 times the clearance, or
 ``range_um``), then the displacements [µm], control currents [A] and speed [rpm] as time
-series; the time cursor follows the newest sample. Data go in with ``send_columns`` (one chunk per call and entity): the caller
-decides how large each batch is, and so how many chunks a recording holds.
-"""
+series; the time cursor follows the newest sample. Data go in with ``send_columns`` (one
+chunk per call and entity): the caller decides how large each batch is, and so how many
+chunks a recording holds."""
 
 from __future__ import annotations
 
@@ -47,7 +47,12 @@ def orbit_views(bearings: list[str], clearance_um: dict[str, float] | None = Non
     """(name, entities, half width [µm]) of each bearing's orbit view: fixed to 1.1 x its
     clearance, else to ``range_um``."""
     clearance_um = clearance_um or {}
-    return [(f"orbit {b} [µm] (x right, y down)", [f"orbit_trace/{b}", f"clearance/{b}"],
+
+    def name(b: str) -> str:
+        c = clearance_um.get(b)
+        return f"orbit {b} [µm], " + (f"clearance {c:.0f} µm" if c else "no clearance given")
+
+    return [(name(b), [f"orbit_trace/{b}", f"clearance/{b}"],
              1.1 * clearance_um.get(b, range_um)) for b in bearings]
 
 
@@ -85,7 +90,7 @@ def log_static(rec: rr.RecordingStream, names: list[str],
     for b, r in (clearance_um or {}).items():
         rec.log(f"clearance/{b}",
                 rr.LineStrips2D([np.column_stack([r * np.cos(t), r * np.sin(t)])],
-                                colors=[120, 120, 120], labels=f"clearance {r:.0f} µm"),
+                                colors=[120, 120, 120]),  # no label: it would hide the orbit
                 static=True)
     # rec.log goes through rerun's batcher, send_columns does not: flush, so the names and
     # circles come first in the file and a viewer has them before the samples
