@@ -211,29 +211,37 @@ class RootLocus:
         return plot_root_locus(self, path)
 
 
-def _sweep(machine: Machine, speeds, progress=None):
+def _sweep(machine: Machine, speeds, progress=None, workers: int | None = None):
     speeds = arguments.sweep("speeds", speeds, ascending=True)
     loop = closed_loop(machine)
     modes = track_modes(loop.A0, loop.A1, speeds, loop.controller_states,
                         n_velocity=loop.plant.n_modes, scaling=loop.scaling,
-                        progress=progress)
+                        progress=progress, workers=_workers(workers))
     kinds = mode_kinds(modes.eigenvalues, modes.controller_share)
     return speeds, modes, kinds
 
 
-def campbell(machine: Machine, speeds, progress=None) -> Campbell:
-    """Campbell diagram of the closed loop over ``speeds`` [rad/s] (sorted ascending)."""
-    speeds, modes, kinds = _sweep(machine, speeds, progress)
+def _workers(workers: int | None) -> int | None:
+    return None if workers is None else arguments.count("workers", workers, minimum=1)
+
+
+def campbell(machine: Machine, speeds, progress=None, workers: int | None = None) -> Campbell:
+    """Campbell diagram of the closed loop over ``speeds`` [rad/s] (sorted ascending).
+
+    The eigenproblems are solved in batches (stacked LAPACK calls) over ``workers``
+    threads (default: every core this process may use; 1 = this thread only)."""
+    speeds, modes, kinds = _sweep(machine, speeds, progress, workers)
     return Campbell(speeds, modes.eigenvalues, kinds, modes.controller_share, machine.name)
 
 
-def eigen_loci(machine: Machine, speeds, progress=None) -> EigenLoci:
+def eigen_loci(machine: Machine, speeds, progress=None, workers: int | None = None) -> EigenLoci:
     """Velocity eigen loci over ``speeds`` [rad/s]: Campbell data for Im s vs Re s plots."""
-    speeds, modes, kinds = _sweep(machine, speeds, progress)
+    speeds, modes, kinds = _sweep(machine, speeds, progress, workers)
     return EigenLoci(speeds, modes.eigenvalues, kinds, modes.controller_share, machine.name)
 
 
-def root_locus(machine: Machine, speed: float, gains, progress=None) -> RootLocus:
+def root_locus(machine: Machine, speed: float, gains, progress=None,
+               workers: int | None = None) -> RootLocus:
     """Closed-loop eigenvalues at ``speed`` [rad/s] with every controller output scaled by
     each factor of ``gains``. A_CL is affine in the factor, so modes are tracked along it."""
     gains = arguments.sweep("gains", gains, ascending=True)
@@ -242,7 +250,8 @@ def root_locus(machine: Machine, speed: float, gains, progress=None) -> RootLocu
     zero = with_gain(one, 0.0)
     base = zero.A(speed)
     modes = track_modes(base, one.A(speed) - base, gains, one.controller_states,
-                        n_velocity=one.plant.n_modes, scaling=one.scaling, progress=progress)
+                        n_velocity=one.plant.n_modes, scaling=one.scaling, progress=progress,
+                        workers=_workers(workers))
     return RootLocus(gains, modes.eigenvalues, mode_kinds(modes.eigenvalues,
                                                           modes.controller_share),
                      float(speed), machine.name)

@@ -11,7 +11,7 @@ import scipy.linalg as la
 
 from amb_model.machine import Machine
 
-from . import arguments, export
+from . import arguments, export, modal_response
 from .closed_loop import closed_loop
 from .conditioning import sweep_warnings
 
@@ -125,27 +125,50 @@ def _nodes(machine: Machine, nodes) -> tuple[int, ...]:
     return out
 
 
-def unbalance_response(machine: Machine, speeds, nodes=None, progress=None) -> UnbalanceResponse:
+def unbalance_response(machine: Machine, speeds, nodes=None, progress=None,
+                       method: str = "auto") -> UnbalanceResponse:
     """Solve (j Omega I - A_CL(Omega)) zeta = Omega^2 B F_r for each speed (eq. 26).
 
     ``speeds`` [rad/s]; ``nodes``: rotor nodes to report (default all). The unbalance is
     the machine's ``unbalance`` list, ``Omega^2 me e^{j phase}``.
+    ``method``: ``"auto"`` (default) one eigendecomposition of the pencil for the whole
+    sweep, checked against direct solves, with a fallback to ``"direct"`` (one solve per
+    speed, the reference) and one :class:`~.modal_response.ModalFallbackWarning` when the
+    check fails; ``"modal"`` raises instead of falling back (:mod:`.modal_response`).
     """
     if not machine.unbalance:
         raise ValueError("unbalance: the machine file defines no unbalance")
+    method = modal_response.check_method(method)
     nodes = _nodes(machine, nodes)
     speeds = arguments.sweep("speeds", speeds)
     loop = closed_loop(machine)
     b = loop.B_force @ loop.unbalance_force(machine)  # once per sweep
     out = np.vstack([loop.C_nodes[list(nodes)], loop.C_sensor, loop.C_current])
     eye = np.eye(loop.n_states)
-    result = np.empty((speeds.size, out.shape[0]), dtype=complex)
-    with sweep_warnings("unbalance_response"):
-        for i, w in enumerate(speeds):
-            zeta = la.solve(1j * w * eye - loop.A0 - w * loop.A1, w**2 * b, check_finite=False)
-            result[i] = out @ zeta
-            if progress is not None:
-                progress(i + 1, speeds.size)
+
+    def direct(w: float) -> np.ndarray:
+        return out @ la.solve(1j * w * eye - loop.A0 - w * loop.A1, w**2 * b, check_finite=False)
+
+    result = None
+    if method != "direct":
+        with sweep_warnings("unbalance_response"):
+            expansion = modal_response.pencil_expansion(loop.A0, 1j * eye - loop.A1, b, out)
+            result = (speeds**2)[:, None] * expansion(speeds)
+            result[speeds == 0] = 0.0  # no forcing at rest (also where A0 is singular)
+            check = modal_response.guard(expansion, speeds, result, speeds**2, direct)
+        if not check.ok:
+            modal_response.fallback("unbalance_response", check, speeds.size, " rpm",
+                                    30 / np.pi, method)
+            result = None
+        elif progress is not None:
+            progress(speeds.size, speeds.size)
+    if result is None:
+        result = np.empty((speeds.size, out.shape[0]), dtype=complex)
+        with sweep_warnings("unbalance_response"):
+            for i, w in enumerate(speeds):
+                result[i] = direct(w)
+                if progress is not None:
+                    progress(i + 1, speeds.size)
     nn, nb = len(nodes), len(loop.loops)
     return UnbalanceResponse(
         speeds=speeds,

@@ -10,6 +10,7 @@ and the disturbance enters one real axis only.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -20,7 +21,7 @@ from scipy.optimize import minimize_scalar
 
 from amb_model.machine import Machine
 
-from . import arguments, export
+from . import arguments, export, modal_response
 from .closed_loop import closed_loop
 from .conditioning import sweep_warnings
 
@@ -88,18 +89,28 @@ def sensitivity(
     frequencies_hz,
     speed: float = 0.0,
     axis: Literal["x", "y"] = "x",
+    method: str = "auto",
 ) -> Sensitivity:
-    """S(j 2 pi f) of ``bearing``'s ``axis`` at spin ``speed`` [rad/s], other loops closed."""
+    """S(j 2 pi f) of ``bearing``'s ``axis`` at spin ``speed`` [rad/s], other loops closed.
+
+    ``method``: ``"auto"`` (default) one eigendecomposition of A_CL(speed) for every
+    frequency, checked against direct solves (and at the peak), falling back to
+    ``"direct"`` (one solve per frequency, the reference) with one
+    :class:`~.modal_response.ModalFallbackWarning` when the check fails; ``"modal"``
+    raises instead of falling back (:mod:`.modal_response`).
+    """
     names = [b.name for b in machine.magnetic_bearings]
     if bearing not in names:
         raise ValueError(f"bearing: no bearing named {bearing!r}, expected one of {names}")
     if axis not in ("x", "y"):
         raise ValueError(f"axis: expected 'x' or 'y', got {axis!r}")
+    method = modal_response.check_method(method)
     f = np.sort(arguments.sweep("frequencies_hz", frequencies_hz, positive=True))
     speed = arguments.value("speed", speed)
     loop = closed_loop(machine)
     j = names.index(bearing)
-    A = _real_form(loop.A(speed))
+    A_complex = loop.A(speed)
+    A = _real_form(A_complex)
     b, c = loop.B_disturbance[:, j], loop.C_amp_input[j]
     if axis == "x":  # d real on x; read Re(v_c)
         B = np.concatenate([b.real, b.imag])
@@ -109,22 +120,48 @@ def sensitivity(
         C = np.concatenate([c.imag, c.real])
     eye = np.eye(A.shape[0])
 
-    def S_at(freq: float) -> complex:
+    def S_direct(freq: float) -> complex:
         w = 2 * np.pi * freq
         return 1.0 + C @ la.solve(1j * w * eye - A, B, check_finite=False)
 
+    if method != "direct":
+        with sweep_warnings("sensitivity"):
+            expansion = modal_response.real_form_expansion(A_complex, B, C[None, :])
+
+            def S_modal(freq: float) -> complex:
+                return 1.0 + complex(expansion(np.array([2 * np.pi * freq]))[0, 0])
+
+            S, peak, peak_f = _sweep_and_peak(f, lambda x: 1.0 + expansion(2 * np.pi * x)[:, 0],
+                                              S_modal)
+            # the guard compares S - 1 (the loop's own part) at the check points and peak
+            check = modal_response.guard(
+                expansion, 2 * np.pi * f, (S - 1.0)[:, None], np.ones(f.size),
+                lambda w: np.array([S_direct(w / (2 * np.pi)) - 1.0]),
+                extra=(2 * np.pi * peak_f,), extra_values=(np.array([S_modal(peak_f) - 1.0]),))
+        if check.ok:
+            return Sensitivity(bearing, axis, float(speed), f, S, peak, peak_f, iso_zone(peak),
+                               machine.name)
+        modal_response.fallback("sensitivity", check, f.size, " Hz", 1 / (2 * np.pi), method)
     with sweep_warnings("sensitivity"):
-        S = np.array([S_at(x) for x in f])
-        mag = np.abs(S)
-        k = int(np.argmax(mag))
-        peak, peak_f = float(mag[k]), float(f[k])
-        # refine between the grid neighbours of the five highest local maxima: a sharp
-        # resonance can peak between grid points above the grid's own maximum
-        inner = np.flatnonzero((mag[1:-1] >= mag[:-2]) & (mag[1:-1] >= mag[2:])) + 1
-        for i in inner[np.argsort(mag[inner])[::-1][:5]]:
-            res = minimize_scalar(lambda x: -abs(S_at(x)), bounds=(f[i - 1], f[i + 1]),
-                                  method="bounded", options={"xatol": 1e-9 * f[i]})
-            if -res.fun > peak:
-                peak, peak_f = float(-res.fun), float(res.x)
+        S, peak, peak_f = _sweep_and_peak(f, lambda x: np.array([S_direct(v) for v in x]),
+                                          S_direct)
     return Sensitivity(bearing, axis, float(speed), f, S, peak, peak_f, iso_zone(peak),
                        machine.name)
+
+
+def _sweep_and_peak(f: np.ndarray, S_of: Callable[[np.ndarray], np.ndarray],
+                    S_at: Callable[[float], complex]) -> tuple[np.ndarray, float, float]:
+    """S on the grid ``f`` [Hz] and its peak magnitude and frequency, refined between the
+    grid neighbours of the five highest local maxima: a sharp resonance can peak between
+    grid points above the grid's own maximum."""
+    S = S_of(f)
+    mag = np.abs(S)
+    k = int(np.argmax(mag))
+    peak, peak_f = float(mag[k]), float(f[k])
+    inner = np.flatnonzero((mag[1:-1] >= mag[:-2]) & (mag[1:-1] >= mag[2:])) + 1
+    for i in inner[np.argsort(mag[inner])[::-1][:5]]:
+        res = minimize_scalar(lambda x: -abs(S_at(x)), bounds=(f[i - 1], f[i + 1]),
+                              method="bounded", options={"xatol": 1e-9 * f[i]})
+        if -res.fun > peak:
+            peak, peak_f = float(-res.fun), float(res.x)
+    return S, peak, peak_f

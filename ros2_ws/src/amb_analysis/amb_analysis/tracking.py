@@ -13,10 +13,11 @@ controller share of a mode is the sum over the controller states.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as la
 from scipy.optimize import linear_sum_assignment
 
 
@@ -32,10 +33,52 @@ def _correlation_vectors(V: np.ndarray, s: np.ndarray, n_velocity: int,
     """Unit columns of the mechanical part of each mode shape, in physical (unbalanced)
     modal coordinates, with the modal velocities scaled by 1/|s| so that forward and
     backward whirl of one shape (velocity +-j omega x displacement) come out orthogonal.
-    Loop states (arbitrary units) stay out of the correlation."""
-    U = V[:2 * n_velocity] * scaling[:2 * n_velocity, None]
-    U[:n_velocity] /= np.maximum(np.abs(s), 1.0)
-    return U / np.maximum(np.linalg.norm(U, axis=0), 1e-300)
+    Loop states (arbitrary units) stay out of the correlation. ``V`` (..., n, n), ``s``
+    (..., n): one point or a stack of points."""
+    U = V[..., :2 * n_velocity, :] * scaling[:2 * n_velocity, None]
+    U[..., :n_velocity, :] /= np.maximum(np.abs(s), 1.0)[..., None, :]
+    return U / np.maximum(np.linalg.norm(U, axis=-2, keepdims=True), 1e-300)
+
+
+@dataclass(frozen=True)
+class _EigenData:
+    """Per point of a chunk: eigenvalues, controller share, slope ds/dp, MAC vectors."""
+
+    s: np.ndarray  # (k, n)
+    ctrl: np.ndarray  # (k, n)
+    slope: np.ndarray  # (k, n)
+    U: np.ndarray  # (k, 2 n_velocity, n)
+
+
+#: Memory for one chunk's stacked matrices (A, V, W, A1 V) [bytes]; bounds the chunk size.
+CHUNK_BYTES = 64 * 2**20
+
+
+def _eigen_chunk(A0: np.ndarray, A1: np.ndarray, params: np.ndarray, controller_states: slice,
+                 n_velocity: int, scaling: np.ndarray) -> _EigenData:
+    """One batched eigendecomposition (LAPACK geev on a (k, n, n) stack) and what the
+    tracking needs from it; numpy's linalg releases the GIL, so chunks run in threads."""
+    M = A0[None] + params[:, None, None] * A1[None]
+    s, V = np.linalg.eig(M)
+    W = np.linalg.inv(V)
+    P = np.abs(V * np.swapaxes(W, -1, -2))  # P[p, k, j] = |v_kj w_jk|
+    ctrl = P[:, controller_states].sum(axis=1) / P.sum(axis=1)
+    slope = np.einsum("pij,pji->pi", W, A1 @ V)  # ds/dp = w^H A1 v
+    return _EigenData(s, ctrl, slope, _correlation_vectors(V, s, n_velocity, scaling))
+
+
+def default_workers() -> int:
+    """The cores this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _chunks(n_points: int, n: int, workers: int) -> list[slice]:
+    per = max(1, CHUNK_BYTES // (4 * 16 * n * n))
+    size = min(per, max(1, -(-n_points // max(1, workers))))
+    return [slice(i, min(i + size, n_points)) for i in range(0, n_points, size)]
 
 
 def track_modes(
@@ -46,27 +89,53 @@ def track_modes(
     n_velocity: int,
     scaling: np.ndarray | None = None,
     progress=None,
+    workers: int | None = None,
 ) -> TrackedModes:
     """Eigenvalues of A0 + p A1 for each p in ``params``, columns tracked across p.
 
     ``n_velocity``: the number of modal velocities, the leading states (followed by as many
     modal displacements): the MAC uses these ``2 n_velocity`` states. ``scaling``: the
     diagonal state scaling of A0/A1 (``ClosedLoop.scaling``), undone for the MAC.
-    ``progress``: optional callable(i, n) called after each point.
+    ``progress``: optional callable(i, n) called as points are done. ``workers``: threads
+    for the batched eigendecompositions (default: every core this process may use; 1 =
+    in this thread). With several threads, keep BLAS single-threaded
+    (``OPENBLAS_NUM_THREADS=1``): the chunks are the parallelism.
     """
     params = np.asarray(params, dtype=float)
     n = A0.shape[0]
     scaling = np.ones(n) if scaling is None else np.asarray(scaling, dtype=float)
+    A0, A1 = np.asarray(A0, dtype=complex), np.asarray(A1, dtype=complex)
+    workers = default_workers() if workers is None else max(1, int(workers))
+    chunks = _chunks(params.size, n, workers)
+
+    def run(sl: slice) -> _EigenData:
+        return _eigen_chunk(A0, A1, params[sl], controller_states, n_velocity, scaling)
+
+    done = 0
+    data: list[_EigenData] = []
+    if workers == 1 or len(chunks) == 1:
+        for sl in chunks:
+            data.append(run(sl))
+            done += sl.stop - sl.start
+            if progress is not None:
+                progress(done, params.size)
+    else:
+        with ThreadPoolExecutor(max_workers=min(workers, len(chunks))) as pool:
+            for sl, d in zip(chunks, pool.map(run, chunks), strict=True):
+                data.append(d)
+                done += sl.stop - sl.start
+                if progress is not None:
+                    progress(done, params.size)
+    s_all = np.concatenate([d.s for d in data])
+    ctrl_all = np.concatenate([d.ctrl for d in data])
+    slope_all = np.concatenate([d.slope for d in data])
+    U_all = np.concatenate([d.U for d in data])
+
     eig = np.empty((params.size, n), dtype=complex)
     share = np.empty((params.size, n))
     prev = None
     for i, p in enumerate(params):
-        s, V = la.eig(A0 + p * A1, check_finite=False, overwrite_a=True)
-        W = la.inv(V, check_finite=False)
-        P = np.abs(V * W.T)  # P[k, j] = |v_kj w_jk|
-        ctrl = P[controller_states].sum(axis=0) / P.sum(axis=0)
-        slope = np.einsum("ij,ji->i", W, A1 @ V)  # ds/dp = w^H A1 v
-        U = _correlation_vectors(V, s, n_velocity, scaling)
+        s, slope, U = s_all[i], slope_all[i], U_all[i]
         if prev is None:
             order = np.lexsort((s.imag, np.abs(s.imag)))
         else:
@@ -78,11 +147,9 @@ def track_modes(
             )
             rows, cols = linear_sum_assignment((1.0 - mac) + dist)
             order = cols[np.argsort(rows)]
-        s, slope, U, ctrl = s[order], slope[order], U[:, order], ctrl[order]
-        eig[i], share[i] = s, ctrl
+        s, slope, U = s[order], slope[order], U[:, order]
+        eig[i], share[i] = s, ctrl_all[i][order]
         prev = (s, slope, U, p)
-        if progress is not None:
-            progress(i + 1, params.size)
     return TrackedModes(params=params, eigenvalues=eig, controller_share=share)
 
 
