@@ -8,14 +8,17 @@ rclpy; the ROS nodes live in :mod:`amb_analysis.analysis_node` and friends.
 from .campbell import Campbell, EigenLoci, RootLocus, campbell, eigen_loci, root_locus
 from .closed_loop import ClosedLoop, closed_loop
 from .convergence import modal_convergence
+from .design_study import Grid, Study, Tolerance, study
 from .eigen import eigenvalues
+from .modal_response import ModalAccuracyError, ModalFallbackWarning
 from .response import StaticResponse, UnbalanceResponse, static_response, unbalance_response
 from .sampled_loop import discrete_eigenvalues
 from .sensitivity import Sensitivity, iso_zone, sensitivity
 
 __all__ = [
-    "Campbell", "ClosedLoop", "EigenLoci", "RootLocus", "Sensitivity", "StaticResponse",
+    "Campbell", "ClosedLoop", "EigenLoci", "Grid", "ModalAccuracyError",
+    "ModalFallbackWarning", "RootLocus", "Sensitivity", "StaticResponse", "Study", "Tolerance",
     "UnbalanceResponse", "campbell", "closed_loop", "discrete_eigenvalues", "eigen_loci",
     "eigenvalues", "iso_zone", "modal_convergence", "root_locus", "sensitivity",
-    "static_response", "unbalance_response",
+    "static_response", "study", "unbalance_response",
 ]

@@ -279,6 +279,12 @@ def _one_line(exc: Exception) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    # `study` has its own arguments (a study file, a scheduler): see amb_analysis.study_cli
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["study"]:
+        from .study_cli import main as study_main
+
+        return study_main(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
