@@ -272,11 +272,15 @@ def _batches(items: list, size: int) -> list[list]:
 def local_cluster(workers: int | None = None, processes: bool = True):
     """A LocalCluster on 127.0.0.1 only (TCP on loopback, also with ``processes=False``), no
     dashboard: ``workers`` single-threaded workers (default one per core)."""
+    import dask
     from distributed import LocalCluster
 
-    return LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
-                        processes=processes, protocol="tcp://", host="127.0.0.1",
-                        dashboard_address=None, silence_logs=logging.WARNING)
+    # a study is many short pure-Python tasks: the workers' statistical profiler (a stack
+    # sample every 10 ms) only costs time here
+    with dask.config.set({"distributed.worker.profile.enabled": False}):
+        return LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
+                            processes=processes, protocol="tcp://", host="127.0.0.1",
+                            dashboard_address=None, silence_logs=logging.WARNING)
 
 
 def _run_dask(client, base: dict, batches: list[list], spec: AnalysisSpec,

@@ -67,7 +67,7 @@ class ModalExpansion:
 
     ``alpha``, ``beta``: homogeneous eigenvalues of the pencil (m,); ``left``: C V
     (outputs, m); ``right``: Q^-1 f (m,); ``condition``: 2-norm condition number of the
-    eigenvector basis (the worse of V and Q).
+    eigenvector basis (the worse of V and Q; LAPACK's 1-norm estimate).
     """
 
     alpha: np.ndarray
@@ -92,10 +92,25 @@ class ModalExpansion:
             return (mags @ np.abs(self.left).T / scale[None, :]).max(axis=1)
 
 
-def _condition(M: np.ndarray) -> float:
-    with np.errstate(all="ignore"):
-        c = float(np.linalg.cond(M))
-    return c if np.isfinite(c) else np.inf
+def _factor(M: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray] | None, float]:
+    """LU factors of M and its 1-norm condition number estimate (LAPACK gecon, O(n^2)
+    after the factorisation); ``(None, inf)`` when M is singular or not finite."""
+    if not np.all(np.isfinite(M)):
+        return None, np.inf
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", la.LinAlgWarning)
+        lu, piv = la.lu_factor(M, check_finite=False)
+    gecon, = la.get_lapack_funcs(("gecon",), (lu,))
+    rcond, info = gecon(lu, np.linalg.norm(M, 1), norm="1")
+    if info != 0 or not rcond > 0:
+        return None, np.inf
+    return (lu, piv), float(1.0 / rcond)
+
+
+def _solve(factors, f: np.ndarray) -> np.ndarray:
+    if factors is None:
+        return np.full(f.shape, np.nan, dtype=complex)
+    return la.lu_solve(factors, f, check_finite=False)
 
 
 def pencil_expansion(A: np.ndarray, B: np.ndarray, f: np.ndarray,
@@ -107,24 +122,18 @@ def pencil_expansion(A: np.ndarray, B: np.ndarray, f: np.ndarray,
     r[r == 0] = 1.0  # a singular pencil: (0, 0); the guard rejects it (Q is singular)
     alpha, beta = alpha / r, beta / r
     Q = (B @ V) * beta.conj() + (A @ V) * alpha.conj()
-    cond = max(_condition(V), _condition(Q))
-    try:
-        right = la.solve(Q, f, check_finite=False)
-    except (la.LinAlgError, ValueError):
-        right = np.full(f.shape, np.nan, dtype=complex)
-    return ModalExpansion(alpha, beta, C @ V, right, cond)
+    _, cond_v = _factor(V)
+    factors, cond_q = _factor(Q)
+    return ModalExpansion(alpha, beta, C @ V, _solve(factors, f), max(cond_v, cond_q))
 
 
 def standard_expansion(A: np.ndarray, f: np.ndarray, C: np.ndarray,
                        c: complex = 1j) -> ModalExpansion:
     """Expansion of ``y(x) = C (x c I - A)^-1 f`` from one eigendecomposition of A."""
     lam, V = la.eig(A, check_finite=False)
-    cond = _condition(V)
-    try:
-        right = la.solve(V, f, check_finite=False)
-    except (la.LinAlgError, ValueError):
-        right = np.full(f.shape, np.nan, dtype=complex)
-    return ModalExpansion(lam, np.full(lam.shape, c, dtype=complex), C @ V, right, cond)
+    factors, cond = _factor(V)
+    return ModalExpansion(lam, np.full(lam.shape, c, dtype=complex), C @ V, _solve(factors, f),
+                          cond)
 
 
 def real_form_expansion(A: np.ndarray, f: np.ndarray, C: np.ndarray,
@@ -137,15 +146,11 @@ def real_form_expansion(A: np.ndarray, f: np.ndarray, C: np.ndarray,
     no special care."""
     n = A.shape[0]
     lam, V = la.eig(A, check_finite=False)
-    cond = _condition(V)
+    factors, cond = _factor(V)
     f1, f2 = f[:n], f[n:]
     C1, C2 = C[:, :n], C[:, n:]
-    try:
-        lu = la.lu_factor(V, check_finite=False)
-        g1 = la.lu_solve(lu, (f1 + 1j * f2) / 2, check_finite=False)
-        g2 = la.lu_solve(lu, (f1 - 1j * f2).conj() / 2, check_finite=False).conj()
-    except (la.LinAlgError, ValueError):
-        g1 = g2 = np.full(n, np.nan, dtype=complex)
+    g1 = _solve(factors, (f1 + 1j * f2) / 2)
+    g2 = _solve(factors, (f1 - 1j * f2).conj() / 2).conj()
     left = np.hstack([C1 @ V - 1j * (C2 @ V), C1 @ V.conj() + 1j * (C2 @ V.conj())])
     alpha = np.concatenate([lam, lam.conj()])
     return ModalExpansion(alpha, np.full(2 * n, c, dtype=complex), left,
