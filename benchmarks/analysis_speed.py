@@ -162,8 +162,8 @@ shaft = [{"L": float(e.L), "od": float(e.odl), "id": float(e.idl), "E": float(e.
          for e in rotor.shaft_elements]
 disks = [{"node": int(d.n), "m": float(d.m), "Id": float(d.Id), "Ip": float(d.Ip)}
          for d in rotor.disk_elements]
-ambs = [{"node": int(b.n), "ks": abs(float(b.ks)), "ki": abs(float(b.ki))} for b in rotor.bearing_elements
-        if hasattr(b, "ki")]
+ambs = [{"node": int(b.n), "ks": abs(float(b.ks)), "ki": abs(float(b.ki))}
+        for b in rotor.bearing_elements if hasattr(b, "ki")]
 print(json.dumps({"version": rs.__version__, "t_build": t_build, "t_camp": t_camp,
                   "t_unb": t_unb, "shaft": shaft, "disks": disks, "ambs": ambs}))
 """

@@ -63,7 +63,10 @@ def _eigen_chunk(A0: np.ndarray, A1: np.ndarray, params: np.ndarray, controller_
     W = np.linalg.inv(V)
     P = np.abs(V * np.swapaxes(W, -1, -2))  # P[p, k, j] = |v_kj w_jk|
     ctrl = P[:, controller_states].sum(axis=1) / P.sum(axis=1)
-    slope = np.einsum("pij,pji->pi", W, A1 @ V)  # ds/dp = w^H A1 v
+    # ds/dp = w^H A1 v over the rows and columns where A1 is non-zero (the plant's
+    # gyroscopic block of a Campbell sweep: a fraction of the n^3 of the full product)
+    rows, cols = np.flatnonzero(np.any(A1 != 0, axis=1)), np.flatnonzero(np.any(A1 != 0, axis=0))
+    slope = np.einsum("pij,pji->pi", W[:, :, rows], A1[np.ix_(rows, cols)] @ V[:, cols, :])
     return _EigenData(s, ctrl, slope, _correlation_vectors(V, s, n_velocity, scaling))
 
 
