@@ -21,6 +21,7 @@ Run: ``python benchmarks/analysis_speed.py [--quick]``.
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import subprocess
@@ -28,6 +29,7 @@ import sys
 import time
 import warnings
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -38,11 +40,15 @@ for pkg in ("amb_model", "amb_controller", "amb_analysis"):
     sys.path.insert(0, str(ROOT / "ros2_ws" / "src" / pkg))
 
 import amb_analysis as aa  # noqa: E402
+from amb_analysis import response  # noqa: E402
 from amb_analysis.closed_loop import BearingLoop, close_loop  # noqa: E402
 from amb_analysis.tracking import default_workers  # noqa: E402
 from amb_model.assembly import assemble  # noqa: E402
 from amb_model.machine import Machine  # noqa: E402
 from amb_model.plant import modal_plant, reduce  # noqa: E402
+
+# the module, not the function aa.campbell that shadows it as a package attribute
+campbell_module = importlib.import_module("amb_analysis.campbell")
 
 BEARING = {
     "actuator": {"K": 2.5e-6, "i0": 2.0, "c": 5.0e-4},
@@ -101,6 +107,17 @@ def build_costs(data: dict, repeat: int) -> dict[str, float]:
     }
 
 
+@contextmanager
+def prebuilt(loop):
+    """The sweeps' ``closed_loop(machine)`` returns ``loop``: times without the build."""
+    saved = response.closed_loop, campbell_module.closed_loop
+    response.closed_loop = campbell_module.closed_loop = lambda machine: loop
+    try:
+        yield
+    finally:
+        response.closed_loop, campbell_module.closed_loop = saved
+
+
 def measure(label: str, m: Machine, n_campbell: int, n_unbalance: int, cores: int,
             repeat: int) -> dict:
     loop = aa.closed_loop(m)
@@ -111,17 +128,20 @@ def measure(label: str, m: Machine, n_campbell: int, n_unbalance: int, cores: in
     t_build = best_of(lambda: aa.closed_loop(m), repeat)
     b = loop.B_force @ loop.unbalance_force(m)
     eye = np.eye(n)
+    stack = loop.A0[None] + speeds_c[:, None, None] * loop.A1[None]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        t_unb = best_of(lambda: aa.unbalance_response(m, speeds_u, node), repeat)
-        t_unb_direct = best_of(lambda: aa.unbalance_response(m, speeds_u, node,
-                                                             method="direct"), repeat)
-        t_solve = best_of(lambda: [la.solve(1j * w * eye - loop.A(w), w**2 * b,
-                                            check_finite=False) for w in speeds_u], repeat)
-    stack = loop.A0[None] + speeds_c[:, None, None] * loop.A1[None]
-    t_eig = best_of(lambda: np.linalg.eig(stack), repeat)
-    t_camp1 = best_of(lambda: aa.campbell(m, speeds_c, workers=1), repeat)
-    t_campn = best_of(lambda: aa.campbell(m, speeds_c, workers=cores), repeat)
+        t_unb_total = best_of(lambda: aa.unbalance_response(m, speeds_u, node), repeat)
+        t_camp_total = best_of(lambda: aa.campbell(m, speeds_c, workers=cores), repeat)
+        with prebuilt(loop):  # sweep costs alone, interleaved with their bare references
+            t_unb = best_of(lambda: aa.unbalance_response(m, speeds_u, node), repeat)
+            t_solve = best_of(lambda: [la.solve(1j * w * eye - loop.A(w), w**2 * b,
+                                                check_finite=False) for w in speeds_u], repeat)
+            t_unb_direct = best_of(lambda: aa.unbalance_response(m, speeds_u, node,
+                                                                 method="direct"), repeat)
+            t_camp1 = best_of(lambda: aa.campbell(m, speeds_c, workers=1), repeat)
+            t_eig = best_of(lambda: np.linalg.eig(stack), repeat)
+            t_campn = best_of(lambda: aa.campbell(m, speeds_c, workers=cores), repeat)
     chunks = np.array_split(stack, cores)
     with ThreadPoolExecutor(cores) as pool:
         t_eig_thr = best_of(lambda: list(pool.map(_eig_chunk, chunks)), repeat)
@@ -129,17 +149,17 @@ def measure(label: str, m: Machine, n_campbell: int, n_unbalance: int, cores: in
         list(pool.map(_eig_chunk, chunks))  # start the processes
         t_eig_proc = best_of(lambda: list(pool.map(_eig_chunk, chunks)), repeat)
     print(".", end="", flush=True)
-    unb = (t_unb - t_build) / n_unbalance
-    camp1 = (t_camp1 - t_build) / n_campbell
-    campn = (t_campn - t_build) / n_campbell
+    unb = t_unb / n_unbalance
+    camp1 = t_camp1 / n_campbell
+    campn = t_campn / n_campbell
     return {"label": label, "states": n, "build_ms": t_build * 1e3,
             "unb_us": unb * 1e6, "solve_us": t_solve / n_unbalance * 1e6,
             "unb_ratio": unb * n_unbalance / t_solve,
-            "unb_direct_ratio": (t_unb_direct - t_build) / t_solve,
+            "unb_direct_ratio": t_unb_direct / t_solve,
             "camp_ms": camp1 * 1e3, "eig_ms": t_eig / n_campbell * 1e3,
             "camp_ratio": camp1 * n_campbell / t_eig, "speedup": camp1 / campn,
             "eig_thr": t_eig / t_eig_thr, "eig_proc": t_eig / t_eig_proc,
-            "t_unb": t_unb, "t_camp": t_campn}
+            "t_unb": t_unb_total, "t_camp": t_camp_total}
 
 
 # --------------------------------------------------------------------------- ROSS
@@ -243,7 +263,7 @@ def main() -> None:
             for label, d in cases]
     print()
     print(f"unbalance over {n_unbalance} speeds and Campbell over {n_campbell} speeds; per-speed"
-          " costs exclude the one-off build")
+          " costs exclude the one-off build (loop built once, then the sweeps timed)")
     head = ("rotor", "states", "build ms", "unb us/spd", "solve us", "unb/solve",
             "direct/solve", "camp ms/spd", "eig ms", "camp/eig", f"{cores}-core x",
             "eig thr x", "eig proc x")
