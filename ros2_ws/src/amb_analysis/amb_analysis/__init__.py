@@ -19,8 +19,10 @@ from .closed_loop import ClosedLoop, closed_loop
 from .compliance import Compliance, compliance
 from .convergence import modal_convergence
 from .critical_speed_map import CriticalSpeedMap, critical_speed_map
+from .design_study import Grid, Study, Tolerance, study
 from .eigen import eigenvalues
 from .loop_transfer import LoopTransfer, Margins, loop_transfer, stability_margins
+from .modal_response import ModalAccuracyError, ModalFallbackWarning
 from .mode_shapes import ModeShapes, critical_mode_shapes, mode_shapes
 from .outputs import file_stem, write_result
 from .response import StaticResponse, UnbalanceResponse, static_response, unbalance_response
@@ -38,4 +40,6 @@ __all__ = [
     "Compliance", "CriticalSpeedMap", "LoopTransfer", "Margins", "ModeShapes", "RotorGeometry",
     "compliance", "critical_mode_shapes", "critical_speed_map", "loop_transfer",
     "mode_shapes", "rotor_geometry", "stability_margins",
+    # design studies and the modal sweeps' accuracy guard
+    "Grid", "ModalAccuracyError", "ModalFallbackWarning", "Study", "Tolerance", "study",
 ]
