@@ -254,6 +254,43 @@ def design_arguments(p: argparse.ArgumentParser) -> None:
                    help="log-spaced bearing stiffness [N/m] for csmap (default 1e5 1e10 61)")
 
 
+def _write(result, out: Path, stem: str, recording=None) -> list[Path]:
+    """A design view's CSV, JSON and PNG as ``out/<stem>.*`` (numbers first), and its
+    rerun view into ``recording`` when given."""
+    files = [result.to_csv(out / f"{stem}.csv"), result.to_json(out / f"{stem}.json"),
+             result.plot(out / f"{stem}.png")]
+    if recording is not None:
+        result.log_to(recording)
+    return files
+
+
+def _with_rrd(out: Path, command: str, machine: Machine, body) -> list[Path]:
+    """Run ``body(recording)`` with a rerun recording to ``out/<command>.rrd``."""
+    from .rerun_views import recording_to_file  # rerun loads only when there is output
+
+    rrd = out / f"{command}.rrd"
+    recording = recording_to_file(rrd, f"amb_analysis_{command}_{machine.name}")
+    try:
+        files = body(recording)
+    finally:
+        recording.disconnect()
+    return [*files, rrd]
+
+
+def _design(runner):
+    """A design view with the stability verdict of its loop at ``--speed-rpm`` first."""
+    def run(machine, args, parser, out):
+        from .closed_loop import closed_loop
+        from .stability import loop_stability
+
+        st = loop_stability(closed_loop(machine), [args.speed_rpm * RPM])
+        stable, decay = bool(st.stable[0]), float(st.least_decay[0])
+        lines, files = runner(machine, args, parser, out)
+        verdict = point_verdict(stable, decay, f"{args.speed_rpm:.0f} rpm")
+        return [lines[0], verdict, *lines[1:]], files, stable
+    return run
+
+
 def _bearings(machine: Machine, args) -> list[str]:
     names = [args.bearing] if args.bearing else [b.name for b in machine.magnetic_bearings]
     if not names:
@@ -274,7 +311,7 @@ def run_loop(machine, args, parser, out):
              r.nyquist_encirclements] for r in results]
     lines = [f"{machine.name}: loop broken at the amplifier input, {args.speed_rpm:.0f} rpm, "
              f"{freqs[0]:g}-{freqs[-1]:g} Hz",
-             _table(rows, ["bearing", "axis", "closed loop", "PM [deg]", "GM down [x]",
+             table(rows, ["bearing", "axis", "closed loop", "PM [deg]", "GM down [x]",
                            "GM up [x]", "open-loop RHP poles", "encirclements"])]
 
     def body(rec):
@@ -300,7 +337,7 @@ def run_compliance(machine, args, parser, out):
             for p in result.peaks()]
     lines = [f"{machine.name}: closed-loop compliance, {args.axis} axis, "
              f"{args.speed_rpm:.0f} rpm",
-             _table(rows, ["bearing", "peak |x/F| [um/N]", "at [Hz]", "min |K_dyn| [N/m]"])]
+             table(rows, ["bearing", "peak |x/F| [um/N]", "at [Hz]", "min |K_dyn| [N/m]"])]
     return lines, _with_rrd(out, "compliance", machine,
                             lambda rec: _write(result, out, "compliance", recording=rec))
 
@@ -314,7 +351,7 @@ def run_csmap(machine, args, parser, out):
              f"{h['stiffness_n_per_m']:.3g}"] for h in result.intersections()]
     lines = [f"{machine.name}: undamped critical speed map, {k[0]:g}-{k[-1]:g} N/m",
              "Where Re K_eq(jw) of each bearing meets a map line:",
-             _table(rows, ["bearing", "mode", "speed [rpm]", "stiffness [N/m]"]) if rows
+             table(rows, ["bearing", "mode", "speed [rpm]", "stiffness [N/m]"]) if rows
              else "  none in the range"]
     return lines, _with_rrd(out, "csmap", machine,
                             lambda rec: _write(result, out, "csmap", recording=rec))
@@ -351,8 +388,9 @@ def run_rotor(machine, args, parser, out):
 
 
 COMMANDS = (*COMMANDS, *DESIGN_COMMANDS)
-RUNNERS.update({"loop": run_loop, "compliance": run_compliance, "csmap": run_csmap,
-                "modeshapes": run_modeshapes, "rotor": run_rotor})
+RUNNERS.update({name: _design(fn) for name, fn in (
+    ("loop", run_loop), ("compliance", run_compliance), ("csmap", run_csmap),
+    ("modeshapes", run_modeshapes), ("rotor", run_rotor))})
 
 
 def _one_line(exc: Exception) -> str:

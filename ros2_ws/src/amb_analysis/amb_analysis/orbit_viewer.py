@@ -35,7 +35,6 @@ from std_msgs.msg import Float64
 from amb_model.machine import Machine
 from amb_model.node_main import run_node
 
-from .recorder_ack import SENSOR_QOS, RecorderAck
 from .orbit_layout import (
     OrbitTraces,
     bearings_of,
@@ -46,6 +45,7 @@ from .orbit_layout import (
     orbit_blueprint,
     web_viewer_url,
 )
+from .recorder_ack import SENSOR_QOS, RecorderAck
 
 PARAMETERS = {
     "output": ("out/orbits.rrd", ".rrd file, 'spawn' (native viewer) or 'web' (127.0.0.1)"),
