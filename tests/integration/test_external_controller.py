@@ -59,11 +59,12 @@ def test_external_controller_levitates_the_twin_and_answers_every_sample(tmp_pat
         model = rh.NodeProcess("amb_model.model_node",
                                {"machine": str(rh.MACHINE), "mode": "lockstep", "dt": DT,
                                 "max_steps": n, "min_subscribers": 2,
+                                "current_timeout": 30.0,  # never step without an answer
                                 "initial_offset": list(offset)}, tmp_path, env)
         probe.spin_until(lambda: len({k for k, *_ in currents}) >= n
                          and any(int(d.get("amb_model: currents", {}).get("steps", 0)) >= n
                                  for d in diags[-3:]),
-                         90, f"{n} answered samples and the model's final status",
+                         240, f"{n} answered samples and the model's final status",
                          watch=(model, ctrl))
     except (TimeoutError, RuntimeError) as exc:
         raise AssertionError(f"{exc}\n--- model\n{model.output() if model else ''}\n"

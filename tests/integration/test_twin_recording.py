@@ -24,6 +24,13 @@ from amb_model.machine import Machine  # noqa: E402
 
 DT = 1e-4
 DT_NS = 100_000
+# lockstep waits this long [s wall] for an answer before the model steps without it: far
+# longer than any stall of a loaded machine, so the loop is the offline one
+PATIENCE = 30.0
+# longest stall of the viewer [s]: below Fast DDS's participant lease (20 s), past which
+# the model's writer drops the stopped reader and a volatile writer never resends what
+# it missed (measured: 1103 samples lost after a ~25 s stall, KEEP_ALL notwithstanding)
+STALL_MAX = 12.0
 
 
 def _ns(stamp) -> int:
@@ -64,7 +71,8 @@ def test_bag_recorder_bag_equals_the_offline_simulation_sample_for_sample(tmp_pa
                          "bag recorder and controller", watch=(bag, ctrl))
         model = rh.NodeProcess("amb_model.model_node",
                                {"machine": str(rh.MACHINE), "mode": "lockstep", "dt": DT,
-                                "max_steps": n, "min_subscribers": 2, "recorders": 1, **opts},
+                                "max_steps": n, "min_subscribers": 2, "recorders": 1,
+                                "current_timeout": PATIENCE, **opts},
                                tmp_path, env)
         probe.spin_until(lambda: _newest_ack(acks, "bag_recorder") >= (n - 1) * DT_NS, 90,
                          f"the bag recorder's ack of sample {n - 1}", watch=(model, bag, ctrl))
@@ -135,7 +143,7 @@ def test_a_stalled_viewer_holds_the_model_back_and_loses_nothing(tmp_path):
         model = rh.NodeProcess("amb_model.model_node",
                                {"machine": str(rh.MACHINE), "mode": "lockstep", "dt": DT,
                                 "max_steps": n, "min_subscribers": 3, "recorders": 1,
-                                "recorder_window": window,
+                                "recorder_window": window, "current_timeout": PATIENCE,
                                 "initial_offset": [1e-4, -1e-4]}, tmp_path, env)
         probe.spin_until(lambda: _newest_ack(acks, "orbit_viewer") >= 300 * DT_NS, 60,
                          "the viewer's first acks", watch=(model, viewer, ctrl))
@@ -151,7 +159,7 @@ def test_a_stalled_viewer_holds_the_model_back_and_loses_nothing(tmp_path):
                 if published and max(published) != newest:
                     newest, t_new = max(published), now
                     lead.append(newest - _newest_ack(acks, "orbit_viewer") // DT_NS)
-                if now - t_stop >= 4.0 and (now - t_new >= 2.0 or now - t_stop > 90
+                if now - t_stop >= 4.0 and (now - t_new >= 2.0 or now - t_stop > STALL_MAX
                                             or (lead and lead[-1] > window + 100)
                                             or newest >= n - 1):
                     break

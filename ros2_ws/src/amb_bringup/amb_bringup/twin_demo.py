@@ -51,6 +51,10 @@ NICE = {"viewer": 5, "bag": 5, "analysis": 10, "client": 5}
 # of 30 000 samples at the recorder (this host keeps stale segments in /dev/shm).
 TRANSPORT = {"FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
 RECORDER_NAMES = {"viewer": "orbit_viewer", "bag": "bag_recorder"}
+# s wall the model waits for an answer before it calls it missing: this loaded 2-core
+# machine stalls for more than the nodes' 0.2 s default (a model that steps on after the
+# timeout then runs samples without their answer, and the demo fails)
+CURRENT_TIMEOUT = 5.0
 
 
 def say(text: str = "") -> None:
@@ -122,7 +126,8 @@ def start_nodes(plan: Plan, out: Path, config: Path, run: Run, bag: Path | None)
     spec["model"] = {**common, "mode": "lockstep", "initial_offset": list(plan.offset),
                      "initial_speed": 0.0, "speed": plan.top, "acceleration": plan.acceleration,
                      "speed_resolution": max(1.0, plan.top / 1000.0), "max_steps": plan.steps,
-                     "min_subscribers": 1 + len(recorders), "recorders": len(recorders)}
+                     "min_subscribers": 1 + len(recorders), "recorders": len(recorders),
+                     "current_timeout": CURRENT_TIMEOUT}
     for name, over in spec.items():
         run.nodes.append(supervisor.start_node(name, config, over, log_dir=logs,
                                                nice=NICE.get(name, 0)))
