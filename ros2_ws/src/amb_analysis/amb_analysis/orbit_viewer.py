@@ -50,7 +50,7 @@ PARAMETERS = {
     "capacity": (200000, "buffered samples before a forced flush"),
     "machine": ("", "machine file (YAML, docs/machine_file.md): clearance circles and scale"),
     "batch_time": (0.1, "samples per .rrd batch [s of sample time]"),
-    "max_delay": (5.0, "longest wait before a .rrd batch is written anyway [s]"),
+    "max_delay": (20.0, "longest wait before a .rrd batch is written anyway [s]"),
     "orbit_rotations": (5.0, "rotations of samples in each orbit trace [-]"),
     "orbit_range_um": (300.0, "orbit view half-width without a machine file [um]"),
 }
