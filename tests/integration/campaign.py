@@ -5,6 +5,7 @@ diagnostics by status name. Used by test_twin_campaign.py and test_twin_faults.p
 from __future__ import annotations
 
 import math
+import os
 import re
 import time
 from pathlib import Path
@@ -15,6 +16,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 ERROR, WARN, OK = 2, 1, 0
+TIMEOUT_SCALE = float(os.environ.get("AMB_TEST_TIMEOUT_SCALE", "3"))
 TWIN = "amb_model: twin"
 CTRL = "amb_controller"
 NON_FINITE_WORD = re.compile(r"\b(nan|inf|infinity)\b", re.IGNORECASE)
@@ -99,8 +101,10 @@ class Bench:
         return int(t["steps"]) if t and "steps" in t else 0
 
     def wait(self, predicate, timeout: float = 60.0, what: str = "condition", watch=None):
+        """Spin until ``predicate()``; ``timeout`` [s] is scaled by TIMEOUT_SCALE (a shared
+        2-core machine can take a minute to start a node)."""
         try:
-            self.probe.spin_until(predicate, timeout, what,
+            self.probe.spin_until(predicate, timeout * TIMEOUT_SCALE, what,
                                   watch=tuple(self.nodes if watch is None else watch))
         except (TimeoutError, RuntimeError) as exc:
             raise AssertionError(f"{exc}\nlast diagnostics: {self.diags[-2:]}\n"

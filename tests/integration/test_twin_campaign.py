@@ -169,7 +169,7 @@ def test_two_models_on_one_domain_is_an_error_on_both_models_and_the_controller(
     finally:
         codes = b.close()
     assert not b.bad, b.bad[:5]
-    assert all(c == 0 for c in codes.values()), codes
+    assert all(c == 0 for c in codes.values()), (codes, b.nodes[-1].output()[-3000:])
     print("outcome: ERROR '2 publishers on /amb/sensors (/amb_model, /amb_model2)' from both "
           "models and the controller")
 
@@ -198,8 +198,9 @@ def test_hostile_messages_on_every_input_topic_are_rejected_by_reason_and_lose_n
         b.wait(_running(b, 300), what="300 steps")
         b.wait(lambda: all(p.get_subscription_count() > 0 for p in pubs.values())
                and speed.get_subscription_count() > 0, 30, "the injectors matched")
+        now_k = b.sensors[-1][0]
         for pub in pubs.values():
-            now = b.sensors[-1][0]
+            now = now_k
             for m in (msg(now, [math.nan, 0, 0, 0]), msg(now, [math.inf, 0, 0, 0]),
                       msg(now, [0, 0, 0]), msg(now, [0, 0, 0, 0], ["a", "b", "c", "d"]),
                       msg(0, [1e-5, 0, 0, 0])):  # stale: the very first sample's stamp
@@ -243,7 +244,11 @@ def test_hostile_messages_on_every_input_topic_are_rejected_by_reason_and_lose_n
     finally:
         codes = b.close()
     n = b.assert_lossless()
-    assert not b.bad, b.bad[:5]
+    # the probe records its own injections too: exactly those 4 non-finite messages, no
+    # node ever sent one (an echo would carry the same stamp and add entries)
+    injected = sorted((t, now_k, [v, 0.0, 0.0, 0.0]) for t in ("currents", "sensors")
+                      for v in (math.nan, math.inf))
+    assert len(b.bad) == 4 and sorted(map(repr, b.bad)) == sorted(map(repr, injected)), b.bad
     assert codes["model"] == 0, model.output()
     assert int(ctrl["rejected_stale_stamp"]) >= 1
     ctrl_log = b.nodes[1].output()

@@ -54,7 +54,7 @@ def lockstep_run(tmp_path, n_steps: int, model_params: dict, dt: float = DT):
     try:
         probe.spin_until(lambda: (len({k for k, _ in sensors}) >= n_steps
                                   and len({k for k, _ in currents}) >= n_steps),
-                         timeout=60, what=f"{n_steps} lockstep samples", watch=(model, ctrl))
+                         timeout=240, what=f"{n_steps} lockstep samples", watch=(model, ctrl))
     except (TimeoutError, RuntimeError) as exc:
         raise AssertionError(f"{exc} (got {len({k for k, _ in sensors})} samples, "
                              f"{len({k for k, _ in currents})} answers)\n--- model\n"

@@ -157,7 +157,8 @@ def test_the_readme_recipe_with_the_shipped_parameter_files_levitates_the_rig_ex
                                cwd=rh.REPO)
         b.nodes.append(model)
         b.wait(lambda: len(b.sample_indices()) >= n
-               and (b.latest(cb.TWIN) or {}).get("state") == "done", 180, f"{n} samples")
+               and len({k for k, _ in b.currents}) >= n
+               and (b.latest(cb.TWIN) or {}).get("state") == "done", 300, f"{n} samples")
         twin = b.latest(cb.TWIN)
         st = [s for s in b.statuses(cb.CTRL) if s["state"] == "running"][-1]
     finally:

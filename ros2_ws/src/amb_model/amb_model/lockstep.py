@@ -116,6 +116,8 @@ class ModelProtocol:
         self.n = len(self.names)
         self.dt = float(dt)
         self.dt_ns = round(self.dt * 1e9)
+        if self.dt_ns < 1:
+            raise ValueError(f"dt: must be at least 1 ns (stamps are in ns), got {dt!r}")
         self.mode = mode
         self.policy = on_missing_current
         self.timeout = float(current_timeout)
