@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def on_diag(arr):
         values = rh.diagnostic_values(arr)
-        v = values.get("amb_model: currents")
+        v = values.get("amb_model: twin")
         if v is not None:
             last.update(v)
         for name, b in values.items():

@@ -62,7 +62,7 @@ def test_external_controller_levitates_the_twin_and_answers_every_sample(tmp_pat
                                 "current_timeout": 30.0,  # never step without an answer
                                 "initial_offset": list(offset)}, tmp_path, env)
         probe.spin_until(lambda: len({k for k, *_ in currents}) >= n
-                         and any(int(d.get("amb_model: currents", {}).get("steps", 0)) >= n
+                         and any(int(d.get("amb_model: twin", {}).get("steps", 0)) >= n
                                  for d in diags[-3:]),
                          240, f"{n} answered samples and the model's final status",
                          watch=(model, ctrl))
@@ -83,7 +83,7 @@ def test_external_controller_levitates_the_twin_and_answers_every_sample(tmp_pat
             assert k == 0 and u == first_u[k]
         first_u.setdefault(k, u)
     assert sorted(first_u) == list(range(n)) and sorted(first_y) == list(range(n))
-    status = diags[-1]["amb_model: currents"]
+    status = diags[-1]["amb_model: twin"]
     assert int(status["missing"]) == 0, status
     assert int(status.get("unanswered_steps", 0)) == 0, status
 

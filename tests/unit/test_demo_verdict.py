@@ -80,11 +80,11 @@ def test_a_touchdown_fails_the_run():
 
 
 def test_a_fault_a_failed_analysis_and_a_short_rrd_fail_the_run():
-    c = client(faults=["amb_model: currents: state non-finite"],
+    c = client(faults=["amb_model: twin: state non-finite"],
                results={"campbell": {"success": False}})
     problems = verdict(PLAN, run_with(c, {}, recorded={"A": 1000, "B": 10}), Path("x.rrd"))
     assert problems[0] == "an analysis failed"
-    assert problems[1] == "the model reported a fault: amb_model: currents: state non-finite"
+    assert problems[1] == "the model reported a fault: amb_model: twin: state non-finite"
     assert problems[2].startswith("the recording x.rrd has")
     assert verdict(PLAN, Run(client=client(), recorded=None), Path("x.rrd")) == \
         ["no recording at x.rrd"]
@@ -104,18 +104,18 @@ def test_the_client_latches_faults_and_the_largest_unanswered_count_from_diagnos
     c = client()
     c.lift_k, c._prev_sample = 100, 0
     c.zone, c.touchdown = {"lift": {}, "run": {}}, {}
-    ok = _status("amb_model: currents", "running", state="running", sample=5, steps=5,
+    ok = _status("amb_model: twin", "running", state="running", sample=5, steps=5,
                  missing=0, unanswered_steps=2, fault="")
     bearing = _status("amb_model: bearing A", "zone B", zone="B", clearance_use=0.3,
                       touchdown_samples=0)
     c._on_diag(DiagnosticArray(status=[ok, bearing]))
     assert c.faults == [] and c.unanswered == 2 and c.zone["lift"]["A"] == ("B", 0.3)
-    bad = _status("amb_model: currents", "FAULT: state not finite", state="fault",
+    bad = _status("amb_model: twin", "FAULT: state not finite", state="fault",
                   sample=9, steps=9, missing=0, unanswered_steps=0, fault="")
     c._on_diag(DiagnosticArray(status=[bad]))
     c._on_diag(DiagnosticArray(status=[bad]))  # latched once
     named = _status("amb_model: twin", "x", fault="rotor beyond the clearance")
     c._on_diag(DiagnosticArray(status=[named]))
-    assert c.faults == ["amb_model: currents: FAULT: state not finite",
+    assert c.faults == ["amb_model: twin: FAULT: state not finite",
                         "amb_model: twin: rotor beyond the clearance"]
     assert c.unanswered == 2  # the largest count seen stays
