@@ -5,6 +5,8 @@
 #   make demo    setup, then a summary of config/machines and the twin demo (writes out/)
 #   make test    setup, then the whole pytest suite
 #   make lint    ruff check .
+#   make fuzz    setup, then the long property-based run (10 000 mutated machines) and the
+#                50-stop shutdown test of every node (FUZZ_MINUTES bounds the machine run)
 #   make bench   setup, then every benchmarks/*.py
 #   make paper   setup, then the paper's numerical example report in docs/paper/
 #   make demo-paper  setup, then the twin demo on the paper's motor (writes out/paper_demo)
@@ -53,7 +55,7 @@ PKG_FILES := $(shell find $(SRC_DIR) -type f \( -name package.xml -o -name setup
   -o -name setup.cfg -o -name '*.py' -o -path '*/resource/*' \) \
   -not -path '*/__pycache__/*' -not -path '*.egg-info/*' 2>/dev/null)
 
-.PHONY: help setup venv build demo test lint bench clean distclean
+.PHONY: help setup venv build demo test lint fuzz bench clean distclean
 .PHONY: paper demo-paper
 
 help:
@@ -109,6 +111,19 @@ test: setup
 
 lint: $(VENV)/.stamp
 	$(VENV)/bin/ruff check .
+
+# Long runs of what `make test` samples: every exception but MachineError from a loaded
+# machine is a defect (hypothesis prints the machine that raised it), and every node must
+# exit 0 on SIGINT at any moment.
+FUZZ_MINUTES ?= 30
+fuzz: setup
+	@mkdir -p out && rm -f out/fuzz_tally.txt
+	HYPOTHESIS_PROFILE=fuzz AMB_FUZZ_TALLY=out/fuzz_tally.txt timeout $$(( $(FUZZ_MINUTES) * 60 )) \
+	  $(PY) -m pytest -q -p no:cacheprovider --hypothesis-show-statistics \
+	  tests/unit/test_machine_fuzz.py || test $$? -eq 124
+	@echo "fuzz: $$(wc -l < out/fuzz_tally.txt) machines, $$(grep -c '^loaded' out/fuzz_tally.txt) loaded," \
+	  "$$(grep -c '^DEFECT' out/fuzz_tally.txt || true) defects (out/fuzz_tally.txt)"
+	AMB_SHUTDOWN_STOPS=50 $(PY) -m pytest -q -p no:cacheprovider tests/integration/test_clean_shutdown.py
 
 bench: setup
 	@shopt -s nullglob; files=(benchmarks/*.py); \

@@ -17,3 +17,23 @@ def flexible_amb_rotor() -> Machine:
         "magnetic_bearings": [{"name": "A", "actuator_node": 2, "sensor_node": 2, **bearing},
                               {"name": "B", "actuator_node": 10, "sensor_node": 10, **bearing}],
     })
+
+
+# Hypothesis profiles: "ci" (default) is reproducible and short; "fuzz" is `make fuzz`.
+try:
+    import os
+
+    from hypothesis import Phase, settings
+
+    settings.register_profile("ci", max_examples=300, derandomize=True, deadline=None,
+                              database=None, print_blob=True)
+    # fuzz: no shrinking (a shrink of these trees can take many minutes); the failing
+    # example is printed as drawn, with the blob to reproduce it
+    settings.register_profile("fuzz", max_examples=10_000, derandomize=False, deadline=None,
+                              database=None, print_blob=True,
+                              phases=[Phase.explicit, Phase.generate])
+    settings.register_profile("ci-noshrink", parent=settings.get_profile("ci"),
+                              phases=[Phase.explicit, Phase.generate])
+    settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+except ImportError:  # pragma: no cover - hypothesis is pinned in requirements.txt
+    pass

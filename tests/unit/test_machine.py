@@ -63,7 +63,7 @@ BAD = [
     ("negative time constant", lambda d: d["magnetic_bearings"][0]["sensor"].update(tau=-1e-5),
      "magnetic_bearings[0].sensor.tau", "must be >= 0, got -1e-05"),
     ("zero element length", lambda d: d["rotor"]["elements"][0].update(length=0.0),
-     "rotor.elements[0].length", "must be > 0"),
+     "rotor.elements[0].length", "must be >= 0.0001, got 0.0"),
     ("negative disk mass", lambda d: d["rotor"]["masses"][0].update(m=-1.0),
      "rotor.masses[0].m", "must be >= 0"),
     ("zero element split", lambda d: d["rotor"]["elements"][0].update(n=0),

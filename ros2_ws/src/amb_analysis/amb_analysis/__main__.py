@@ -18,6 +18,7 @@ import numpy as np
 from amb_model.machine import Machine, MachineError
 
 from .campbell import campbell, eigen_loci, root_locus
+from .output_paths import inside, safe_stem
 from .response import static_response, unbalance_response
 from .sensitivity import sensitivity
 
@@ -136,8 +137,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _write(result, out: Path, stem: str, plot: Callable[[Path], Path] | None = None,
            recording=None) -> list[Path]:
-    files = [result.to_csv(out / f"{stem}.csv"), result.to_json(out / f"{stem}.json"),
-             (plot or result.plot)(out / f"{stem}.png")]
+    """CSV, JSON and PNG of ``result`` inside ``out`` (stems from machine data sanitised,
+    every path checked to resolve inside ``out``)."""
+    stem = safe_stem(stem)
+    files = [result.to_csv(inside(out, f"{stem}.csv")),
+             result.to_json(inside(out, f"{stem}.json")),
+             (plot or result.plot)(inside(out, f"{stem}.png"))]
     if recording is not None:
         result.log_to(recording)
     return files
@@ -146,7 +151,7 @@ def _write(result, out: Path, stem: str, plot: Callable[[Path], Path] | None = N
 def _with_rrd(out: Path, command: str, machine: Machine, body) -> list[Path]:
     from .rerun_views import recording_to_file  # rerun loads only when there is output
 
-    rrd = out / f"{command}.rrd"
+    rrd = inside(out, f"{safe_stem(command)}.rrd")
     recording = recording_to_file(rrd, f"amb_analysis_{command}_{machine.name}")
     try:
         files = body(recording)

@@ -5,23 +5,30 @@ Settings are node parameters (speeds in rpm at this edge); results are written u
 summary naming the files. Services: ``~/compute_campbell``, ``~/compute_unbalance_response``,
 ``~/compute_static_response``, ``~/compute_root_locus``, ``~/compute_eigen_loci``,
 ``~/compute_sensitivity``. A failure answers ``success=False`` with the reason.
+
+``machine`` and ``output_dir`` are read-only (fixed at start): no participant on the
+domain can point the node at another file or make it write elsewhere. Every file path is
+resolved and must lie inside ``output_dir`` (:mod:`amb_analysis.output_paths`).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 import amb_analysis as aa
+from amb_analysis.output_paths import inside, safe_stem
 from amb_analysis.rerun_views import recording_to_file
-from amb_model.machine import Machine
+from amb_model.machine import BEARING_NAME, Machine
 from amb_model.node_main import run_node
+from amb_model.node_parameters import Limit, declare, refusal
 
 RPM = math.pi / 30
 
@@ -41,14 +48,48 @@ PARAMETERS = {
     "frequency_max_hz": (3000.0, "sensitivity: highest frequency [Hz]"),
     "n_frequencies": (400, "sensitivity: frequency points"),
 }
+RPM_MAX = 1e6  # 1e5 rad/s, as the model node's speed limit
+# ranges and read-only flags (amb_model.node_parameters)
+LIMITS = {
+    "machine": Limit(read_only=True),
+    "output_dir": Limit(read_only=True),
+    "speed_min_rpm": Limit(-RPM_MAX, RPM_MAX),
+    "speed_max_rpm": Limit(-RPM_MAX, RPM_MAX),
+    "n_speeds": Limit(2, 10_000, integer=True),
+    "speed_rpm": Limit(-RPM_MAX, RPM_MAX),
+    "nodes": Limit(-1, 100_000, integer=True, max_length=1000),
+    "gain_min": Limit(0.0, 1e3),
+    "gain_max": Limit(0.0, 1e3),
+    "n_gains": Limit(1, 10_000, integer=True),
+    "n_modes": Limit(0, 100_000, integer=True),
+    "frequency_max_hz": Limit(1.0, 1e6),
+    "n_frequencies": Limit(2, 100_000, integer=True),
+}
+
+
+def write_result(result, out: Path, stem: str) -> list[str]:
+    """CSV and JSON first (the numbers survive a failing figure), then PNG and .rrd, all
+    inside ``out`` (a path that would resolve elsewhere raises OutputPathError)."""
+    stem = safe_stem(stem)
+    paths = {ext: inside(out, f"{stem}.{ext}") for ext in ("csv", "json", "png", "rrd")}
+    paths["csv"].parent.mkdir(parents=True, exist_ok=True)
+    files = [result.to_csv(paths["csv"]), result.to_json(paths["json"]),
+             result.plot(paths["png"])]
+    rec = recording_to_file(paths["rrd"], application_id=f"amb_{stem}")
+    try:
+        result.log_to(rec)
+    finally:
+        rec.disconnect()
+    return [str(f) for f in files] + [str(paths["rrd"])]
 
 
 class AnalysisNode(Node):
     def __init__(self) -> None:
         super().__init__("amb_analysis")
-        for name, (default, text) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=text,
-                                                                      dynamic_typing=True))
+        _, self._problems = declare(self, PARAMETERS, LIMITS)
+        for problem in self._problems:
+            self.get_logger().error(f"refused: {problem}")
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         for name in ("campbell", "unbalance_response", "static_response", "root_locus",
                      "eigen_loci", "sensitivity"):
             self.create_service(Trigger, f"~/compute_{name}", self._handler(name))
@@ -67,8 +108,26 @@ class AnalysisNode(Node):
             return response
         return handle
 
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        new = {n: self.get_parameter(n).value for n in PARAMETERS}
+        new.update({prm.name: prm.value for prm in params if prm.name in PARAMETERS})
+        reason = refusal(new, PARAMETERS, LIMITS, params)
+        if reason:
+            self.get_logger().warn(f"parameters refused: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
+        # values are read per request: applied from the next one; a value refused at start
+        # is forgotten once that parameter is set again
+        names = {prm.name for prm in params}
+        self._problems = [q for q in self._problems if q.split(":", 1)[0] not in names]
+        return SetParametersResult(successful=True)
+
     def _params(self) -> dict:
         p = {n: self.get_parameter(n).value for n in PARAMETERS}
+        reason = self._problems[0] if self._problems else refusal(p, PARAMETERS, LIMITS)
+        if reason:
+            raise ValueError(reason)
+        if p["bearing"] and not re.match(BEARING_NAME, p["bearing"]):
+            raise ValueError(f"bearing: not a bearing name: {p['bearing'][:40]!r}")
         if not p["machine"]:
             raise ValueError("machine: no machine file given (parameter 'machine')")
         m = Machine.from_yaml(p["machine"])
@@ -83,16 +142,7 @@ class AnalysisNode(Node):
         return p
 
     def _write(self, result, out: Path, stem: str) -> list[str]:
-        """CSV and JSON first (the numbers survive a failing figure), then PNG and .rrd."""
-        out.mkdir(parents=True, exist_ok=True)
-        files = [result.to_csv(out / f"{stem}.csv"), result.to_json(out / f"{stem}.json"),
-                 result.plot(out / f"{stem}.png")]
-        rec = recording_to_file(out / f"{stem}.rrd", application_id=f"amb_{stem}")
-        try:
-            result.log_to(rec)
-        finally:
-            rec.disconnect()
-        return [str(f) for f in files] + [str(out / f"{stem}.rrd")]
+        return write_result(result, out, stem)
 
     def _campbell(self, p):
         r = aa.campbell(p["m"], p["speeds"])

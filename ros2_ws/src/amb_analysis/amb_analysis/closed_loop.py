@@ -23,7 +23,7 @@ import scipy.linalg as la
 from amb_controller.laws import controller_tf, first_order_lag
 from amb_controller.transfer_function import StateSpace
 from amb_model.loads import static_force, unbalance_force
-from amb_model.machine import Machine, MagneticBearing
+from amb_model.machine import Machine, MachineError, MagneticBearing
 from amb_model.plant import ModalPlant, modal_plant
 
 
@@ -172,6 +172,9 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], gain: float = 1.0,
     # Diagonal balancing (exact powers of 2): zeta = D zeta'. Modal velocities, modal
     # displacements and loop states differ by many decades; balancing keeps the sweeps'
     # solves well conditioned. Eigenvalues, participation and every output are unchanged.
+    if not (np.all(np.isfinite(A0)) and np.all(np.isfinite(A1))):
+        raise MachineError("magnetic_bearings: the closed loop has non-finite entries (the "
+                           "plant and the bearing gains span too many decades)")
     if scaling is None:
         _, (scaling, _) = la.matrix_balance(A0, permute=False, separate=True)
     d = scaling

@@ -18,13 +18,13 @@ from pathlib import Path
 
 import numpy as np
 import rerun as rr
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from amb_model.node_main import run_node
+from amb_model.node_parameters import Limit, declare
 
 PARAMETERS = {
     "output": ("out/orbits.rrd", ".rrd file, 'spawn' (native viewer) or 'web' (127.0.0.1)"),
@@ -32,6 +32,14 @@ PARAMETERS = {
     "web_port": (9090, "web viewer port (output: web)"),
     "grpc_port": (9876, "rerun gRPC port (output: web)"),
     "capacity": (200000, "buffered samples before a forced flush"),
+}
+# every parameter shapes what is built at start (sink, servers, timer, buffer): read-only
+LIMITS = {
+    "output": Limit(read_only=True),
+    "flush_rate": Limit(0.1, 1000.0, read_only=True),
+    "web_port": Limit(1024, 65535, integer=True, read_only=True),
+    "grpc_port": Limit(1024, 65535, integer=True, read_only=True),
+    "capacity": Limit(1, 10_000_000, integer=True, read_only=True),
 }
 
 
@@ -96,10 +104,10 @@ def rerun_binary() -> str:
 class OrbitViewer(Node):
     def __init__(self) -> None:
         super().__init__("amb_orbit_viewer")
-        for name, (default, text) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=text,
-                                                                      dynamic_typing=True))
-        p = {n: self.get_parameter(n).value for n in PARAMETERS}
+        p, problems = declare(self, PARAMETERS, LIMITS)
+        if problems:  # nothing to fall back on: say why and stop (exit status 1)
+            self.get_logger().error(f"refused: {problems[0]}")
+            raise SystemExit(1)
         self.rec = rr.RecordingStream("amb_orbits")
         self._server: subprocess.Popen | None = None
         out = str(p["output"])

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as la
 
-from amb_model.machine import Machine
+from amb_model.machine import Machine, MachineError
 
 from . import arguments, export
 from .closed_loop import closed_loop
@@ -132,7 +132,7 @@ def unbalance_response(machine: Machine, speeds, nodes=None, progress=None) -> U
     the machine's ``unbalance`` list, ``Omega^2 me e^{j phase}``.
     """
     if not machine.unbalance:
-        raise ValueError("unbalance: the machine file defines no unbalance")
+        raise MachineError("unbalance: the machine file defines no unbalance")
     nodes = _nodes(machine, nodes)
     speeds = arguments.sweep("speeds", speeds)
     loop = closed_loop(machine)
@@ -142,7 +142,12 @@ def unbalance_response(machine: Machine, speeds, nodes=None, progress=None) -> U
     result = np.empty((speeds.size, out.shape[0]), dtype=complex)
     with sweep_warnings("unbalance_response"):
         for i, w in enumerate(speeds):
-            zeta = la.solve(1j * w * eye - loop.A0 - w * loop.A1, w**2 * b, check_finite=False)
+            try:
+                zeta = la.solve(1j * w * eye - loop.A0 - w * loop.A1, w**2 * b,
+                                check_finite=False)
+            except la.LinAlgError:
+                raise MachineError(f"unbalance: the loop is singular at {w:.6g} rad/s (an "
+                                   "undamped mode exactly at the spin speed)") from None
             result[i] = out @ zeta
             if progress is not None:
                 progress(i + 1, speeds.size)
@@ -166,9 +171,9 @@ def static_response(machine: Machine, speed: float = 0.0) -> StaticResponse:
     f = loop.static_force(machine)
     try:
         zeta = la.solve(-loop.A(speed), loop.B_force @ f)
-    except la.LinAlgError as exc:
-        raise ValueError("static response: A_CL is singular (an unsuspended rigid-body "
-                         "mode?)") from exc
+    except la.LinAlgError:
+        raise MachineError("static response: A_CL is singular (an unsuspended rigid-body "
+                           "mode?)") from None
     return StaticResponse(
         speed=float(speed),
         positions=machine.node_positions,

@@ -13,7 +13,7 @@ import numpy as np
 import scipy.linalg as la
 
 from amb_controller.discrete import DiscreteController
-from amb_model.machine import Machine, MagneticBearing
+from amb_model.machine import Machine, MachineError, MagneticBearing
 from amb_model.sampled import SampledStep, sample, sensed_plant
 
 from . import arguments
@@ -87,7 +87,11 @@ class SampledLoop:
 
     def eigenvalues(self, speed: float) -> np.ndarray:
         """s-plane eigenvalues ``ln(z)/dt`` [1/s] (z = 0 maps to -inf)."""
-        z = la.eigvals(self.matrix(speed))
+        T = self.matrix(speed)
+        if not np.all(np.isfinite(T)):
+            raise MachineError(f"sampled loop at dt = {self.dt:g} s: non-finite transition "
+                               "matrix")
+        z = la.eigvals(T)
         with np.errstate(divide="ignore"):
             return np.log(z.astype(complex)) / self.dt
 

@@ -18,7 +18,7 @@ import numpy as np
 import scipy.linalg as la
 from scipy.optimize import minimize_scalar
 
-from amb_model.machine import Machine
+from amb_model.machine import Machine, MachineError
 
 from . import arguments, export
 from .closed_loop import closed_loop
@@ -111,7 +111,11 @@ def sensitivity(
 
     def S_at(freq: float) -> complex:
         w = 2 * np.pi * freq
-        return 1.0 + C @ la.solve(1j * w * eye - A, B, check_finite=False)
+        try:
+            return 1.0 + C @ la.solve(1j * w * eye - A, B, check_finite=False)
+        except la.LinAlgError:
+            raise MachineError(f"sensitivity: the loop is singular at {freq:.6g} Hz (an "
+                               "undamped closed-loop mode on the axis)") from None
 
     with sweep_warnings("sensitivity"):
         S = np.array([S_at(x) for x in f])

@@ -62,7 +62,10 @@ def track_modes(
     prev = None
     for i, p in enumerate(params):
         s, V = la.eig(A0 + p * A1, check_finite=False, overwrite_a=True)
-        W = la.inv(V, check_finite=False)
+        try:
+            W = la.inv(V, check_finite=False)
+        except la.LinAlgError:  # defective A (e.g. the double zero of a free rigid body)
+            W = la.pinv(V)
         P = np.abs(V * W.T)  # P[k, j] = |v_kj w_jk|
         ctrl = P[controller_states].sum(axis=0) / P.sum(axis=0)
         slope = np.einsum("ij,ji->i", W, A1 @ V)  # ds/dp = w^H A1 v

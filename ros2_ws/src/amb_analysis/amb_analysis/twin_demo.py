@@ -347,11 +347,11 @@ def recorded_orbits(rrd: Path) -> dict[str, int]:
 
 
 def _analysis_overrides(config: Path, plan: Plan, out: Path) -> dict:
-    import yaml
+    from amb_model.safe_yaml import load_file
 
     over = {"machine": str(plan.path.resolve()), "output_dir": str((out / "analysis").resolve())}
     try:
-        p = yaml.safe_load((config / bringup.NODES["analysis"][1]).read_text())
+        p = load_file(config / bringup.NODES["analysis"][1])  # bounded, regular files only
         vmax = float(p["/**"]["ros__parameters"].get("speed_max_rpm", 0.0))
     except (OSError, KeyError, TypeError, ValueError):
         vmax = 0.0

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -25,6 +25,7 @@ from std_srvs.srv import SetBool
 
 from amb_model.machine import Machine
 from amb_model.node_main import run_node
+from amb_model.node_parameters import Limit, declare, refusal
 from amb_model.twin import controller_settings
 
 from .channel import ControllerBank, watchdog_expired
@@ -40,6 +41,16 @@ PARAMETERS = {
     "status_period": (0.2, "wall period of /diagnostics [s]"),
 }
 LIVE = {"gain_scale", "enabled", "watchdog_timeout", "status_period"}
+# ranges and read-only flags (amb_model.node_parameters): the machine and dt are fixed for
+# the node's life (dt must stay equal to the model's); a gain_scale above 10 is a typo
+LIMITS = {
+    "machine": Limit(read_only=True),
+    "dt": Limit(1e-6, 0.1, read_only=True),
+    "method": Limit(choices=METHODS),
+    "gain_scale": Limit(0.0, 10.0),
+    "watchdog_timeout": Limit(1e-3, 60.0),
+    "status_period": Limit(0.01, 60.0),
+}
 
 
 def _positive(p: dict, key: str) -> float:
@@ -50,6 +61,9 @@ def _positive(p: dict, key: str) -> float:
 
 
 def check_live(p: dict) -> None:
+    reason = refusal(p, PARAMETERS, LIMITS)
+    if reason:
+        raise ValueError(reason)
     g = p["gain_scale"]
     if isinstance(g, bool) or not isinstance(g, (int, float)) or not (math.isfinite(g) and g >= 0):
         raise ValueError(f"gain_scale: must be a finite number >= 0, got {g!r}")
@@ -77,14 +91,13 @@ def build_bank(p: dict) -> ControllerBank:
 class ControllerNode(Node):
     def __init__(self) -> None:
         super().__init__("amb_controller")
-        for name, (default, text) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=text, dynamic_typing=True))
-        p = {name: self.get_parameter(name).value for name in PARAMETERS}
+        p, problems = declare(self, PARAMETERS, LIMITS)
         self.p = p
         self.bank: ControllerBank | None = None
         self.error = ""
         try:
+            if problems:
+                raise ValueError(problems[0])
             self._install(p, build_bank(p))
         except ValueError as exc:
             self.error = str(exc)
@@ -103,7 +116,15 @@ class ControllerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
     def _period(self) -> float:
+        """Timer period [s]: status at status_period, the watchdog checked at half its
+        timeout."""
         return float(min(self.p["status_period"], self.p["watchdog_timeout"] / 2))
+
+    def _retime(self) -> None:
+        """Apply a changed status_period / watchdog_timeout to the timer."""
+        if self._timer.timer_period_ns != round(self._period() * 1e9):
+            self.destroy_timer(self._timer)
+            self._timer = self.create_timer(self._period(), self._on_timer)
 
     def _install(self, p: dict, bank: ControllerBank) -> None:
         self.p, self.bank, self.error = dict(p), bank, ""
@@ -119,6 +140,9 @@ class ControllerNode(Node):
             if prm.name in PARAMETERS:
                 new[prm.name] = prm.value
         try:
+            reason = refusal(new, PARAMETERS, LIMITS, params)
+            if reason:
+                raise ValueError(reason)
             if self.bank is not None and all(prm.name in LIVE for prm in params):
                 check_live(new)
                 self.bank.gain_scale = float(new["gain_scale"])
@@ -129,6 +153,7 @@ class ControllerNode(Node):
         except ValueError as exc:
             self.get_logger().warn(f"parameters refused: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
+        self._retime()  # every accepted change is applied: the timer too
         return SetParametersResult(successful=True)
 
     def _on_sample(self, msg: JointState) -> None:

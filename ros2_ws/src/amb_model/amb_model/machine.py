@@ -1,27 +1,34 @@
 """The machine description: one YAML file read by every node and every analysis.
 
-The schema is the public contract of ``shared/API.md``. SI units throughout
+The schema is the public contract (docs/machine_file.md). SI units throughout
 (m, kg, s, N, A, V). Bad input raises :class:`MachineError`, a ``ValueError``
 whose message names the offending field by its path, for example
 ``magnetic_bearings[1].sensor.tau: must be >= 0, got -1e-05``.
+
+Every number is finite and bounded to a physically meaningful range (the bounds and their
+reasons are in docs/machine_file.md, "Bounds"): a machine that loads can be assembled,
+reduced and analysed without overflow, and names that end up in file names and topic
+labels are plain identifiers.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
-import yaml
 from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
     StrictBool,
     StrictInt,
+    StringConstraints,
     ValidationError,
     model_validator,
 )
+
+from .safe_yaml import YamlInputError, load_text, read_regular_file
 
 __all__ = ["Machine", "MachineError", "G_ACCEL"]
 
@@ -36,16 +43,47 @@ class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
 
 
+# --- bounds (docs/machine_file.md, "Bounds") -------------------------------------------
+LENGTH = (1e-4, 100.0)  # m, a shaft section: 0.1 mm .. 100 m
+DIAMETER = (1e-4, 10.0)  # m, od: 0.1 mm .. 10 m
+MIN_WALL = 1e-5  # m, (od - id) / 2: thinner is not a tube
+MODULUS = (1e6, 1e13)  # Pa, E and G: soft polymers .. diamond (1.2e12) with margin
+POISSON = (-0.9, 0.499)  # nu: auxetic foams .. rubber; nu -> -1 sends G to infinity
+DENSITY = (1.0, 1e5)  # kg/m^3: aerogel .. osmium (22 600) with margin
+MASS_MAX = 1e6  # kg, a lumped mass (a large turbogenerator rotor is ~300 t)
+INERTIA_MAX = 1e6  # kg m^2
+STIFFNESS_MAX = 1e13  # N/m, a spring (a steel contact is ~1e9..1e10)
+DAMPING_MAX = 1e9  # N s/m
+STATOR_MASS = (1e-3, MASS_MAX)  # kg
+CLEARANCE = (1e-6, 0.1)  # m, auxiliary bearing: 1 um .. 100 mm
+AIR_GAP = (1e-6, 0.1)  # m
+TIME_MAX = 100.0  # s, any time constant
+TIME_MIN = 1e-9  # s, a nonzero time constant: shorter is 0 for any AMB (and overflows
+#                  the exact discretisation: exp(dt/tau) at dt = 1e-4 s)
+GAIN = (1e-12, 1e12)  # sensor, amplifier, PID kc: a loop gain outside this is a typo
+COEFF_MAX = 1e30  # |transfer function coefficient|
+MAX_ELEMENTS = 1000  # rotor elements after splitting (a dense eigenproblem of 4000 states)
+MAX_ITEMS = 1000  # entries of any list section
+MAX_BEARINGS = 32
+MAX_TF_ORDER = 12
+# bearing names become file names (sensitivity_<name>.csv), topic labels (<name>.x) and
+# rerun entity paths: a plain identifier, no separators, dots, spaces or "..".
+BEARING_NAME = r"^[A-Za-z][A-Za-z0-9_]{0,31}$"
+MACHINE_NAME = r"^[A-Za-z0-9][A-Za-z0-9_.\-]{0,63}$"
+
 NonNeg = Field(ge=0)
+
+
+MaterialName = Annotated[str, StringConstraints(min_length=1, max_length=64)]
 
 
 class Material(_Section):
     """Isotropic material; give two of E, G, nu (G = E / (2 (1 + nu)))."""
 
-    E: float | None = Field(default=None, gt=0)  # Pa
-    G: float | None = Field(default=None, gt=0)  # Pa
+    E: float | None = Field(default=None, ge=MODULUS[0], le=MODULUS[1])  # Pa
+    G: float | None = Field(default=None, ge=MODULUS[0] / 10, le=MODULUS[1])  # Pa
     nu: float | None = Field(default=None, gt=-1.0, lt=0.5)
-    rho: float = Field(gt=0)  # kg/m^3
+    rho: float = Field(ge=DENSITY[0], le=DENSITY[1])  # kg/m^3
 
     @model_validator(mode="after")
     def _two_of_three(self) -> Material:
@@ -63,6 +101,13 @@ class Material(_Section):
                 f"E and G imply nu = E/(2G) - 1 = {self.poisson_ratio:.4g}, "
                 "expected -1 < nu < 0.5"
             )
+        if not POISSON[0] <= self.poisson_ratio <= POISSON[1]:
+            raise ValueError(f"nu = {self.poisson_ratio:.4g} is outside the physical range "
+                             f"{POISSON[0]} .. {POISSON[1]}")
+        for name, value in (("E", self.youngs_modulus), ("G", self.shear_modulus)):
+            if not MODULUS[0] / 10 <= value <= MODULUS[1]:
+                raise ValueError(f"{name} = {value:.4g} Pa (implied) is outside "
+                                 f"{MODULUS[0] / 10:g} .. {MODULUS[1]:g} Pa")
         return self
 
     @property
@@ -90,16 +135,22 @@ class Material(_Section):
 class Element(_Section):
     """A shaft section spanning nodes i, i+1 (split into ``n`` equal elements)."""
 
-    length: float = Field(gt=0)  # m
-    od: float = Field(gt=0)  # m
+    length: float = Field(ge=LENGTH[0], le=LENGTH[1])  # m
+    od: float = Field(ge=DIAMETER[0], le=DIAMETER[1])  # m
     id: float = Field(default=0.0, ge=0)  # m
-    material: str
-    n: StrictInt = Field(default=1, ge=1)
+    material: str = Field(max_length=64)
+    n: StrictInt = Field(default=1, ge=1, le=MAX_ELEMENTS)
 
     @model_validator(mode="after")
     def _hollow(self) -> Element:
         if self.id >= self.od:
             raise ValueError(f"id must be < od, got id={self.id} and od={self.od}")
+        if (self.od - self.id) / 2 < MIN_WALL:
+            raise ValueError(f"wall (od - id)/2 = {(self.od - self.id) / 2:.3g} m is thinner "
+                             f"than {MIN_WALL:g} m")
+        if self.length / self.n < LENGTH[0]:
+            raise ValueError(f"length/n = {self.length / self.n:.3g} m: split elements must be "
+                             f">= {LENGTH[0]:g} m long")
         return self
 
 
@@ -107,16 +158,23 @@ class Mass(_Section):
     """A disk or concentrated mass on a rotor node."""
 
     node: StrictInt = Field(ge=0)
-    m: float = Field(ge=0)  # kg
-    jp: float = Field(default=0.0, ge=0)  # kg m^2, polar
-    jt: float = Field(default=0.0, ge=0)  # kg m^2, transverse
+    m: float = Field(ge=0, le=MASS_MAX)  # kg
+    jp: float = Field(default=0.0, ge=0, le=INERTIA_MAX)  # kg m^2, polar
+    jt: float = Field(default=0.0, ge=0, le=INERTIA_MAX)  # kg m^2, transverse
 
 
 class Rotor(_Section):
     beam_theory: Literal["timoshenko", "rayleigh", "euler_bernoulli"] = "timoshenko"
-    elements: list[Element] = Field(min_length=1)
-    masses: list[Mass] = []
-    rotating_damping: float = Field(default=0.0, ge=0)  # s, C_r = beta * K_shaft
+    elements: list[Element] = Field(min_length=1, max_length=MAX_ELEMENTS)
+    masses: list[Mass] = Field(default=[], max_length=MAX_ITEMS)
+    rotating_damping: float = Field(default=0.0, ge=0, le=1.0)  # s, C_r = beta * K_shaft
+
+    @model_validator(mode="after")
+    def _size(self) -> Rotor:
+        if self.n_elements > MAX_ELEMENTS:
+            raise ValueError(f"{self.n_elements} elements after splitting, at most "
+                             f"{MAX_ELEMENTS}")
+        return self
 
     @property
     def n_elements(self) -> int:
@@ -131,49 +189,53 @@ class Support(_Section):
     """Passive isotropic spring/damper from a rotor node to ground (or to ``to_node``)."""
 
     node: StrictInt = Field(ge=0)
-    k: float = Field(default=0.0, ge=0)  # N/m
-    c: float = Field(default=0.0, ge=0)  # N s/m
+    k: float = Field(default=0.0, ge=0, le=STIFFNESS_MAX)  # N/m
+    c: float = Field(default=0.0, ge=0, le=DAMPING_MAX)  # N s/m
     to_node: StrictInt | None = Field(default=None, ge=0)
 
 
 class StatorNode(_Section):
     """A non-rotating point mass on a spring/damper to ground."""
 
-    m: float = Field(gt=0)  # kg
-    k: float = Field(default=0.0, ge=0)  # N/m
-    c: float = Field(default=0.0, ge=0)  # N s/m
+    m: float = Field(ge=STATOR_MASS[0], le=STATOR_MASS[1])  # kg
+    k: float = Field(default=0.0, ge=0, le=STIFFNESS_MAX)  # N/m
+    c: float = Field(default=0.0, ge=0, le=DAMPING_MAX)  # N s/m
 
 
 class StatorLink(_Section):
     nodes: tuple[StrictInt, StrictInt]
-    k: float = Field(default=0.0, ge=0)
-    c: float = Field(default=0.0, ge=0)
+    k: float = Field(default=0.0, ge=0, le=STIFFNESS_MAX)
+    c: float = Field(default=0.0, ge=0, le=DAMPING_MAX)
 
 
 class Stator(_Section):
-    nodes: list[StatorNode] = Field(min_length=1)
-    links: list[StatorLink] = []
+    nodes: list[StatorNode] = Field(min_length=1, max_length=MAX_ITEMS)
+    links: list[StatorLink] = Field(default=[], max_length=MAX_ITEMS)
 
 
 class Actuator(_Section):
     """Electromagnet pair: either (K, i0, c) of eq. 5-7 or the coefficients (ki, ks)."""
 
-    K: float | None = Field(default=None, gt=0)  # N m^2/A^2
-    i0: float | None = Field(default=None, gt=0)  # A, bias current
-    c: float | None = Field(default=None, gt=0)  # m, nominal air gap
-    ki: float | None = Field(default=None, gt=0)  # N/A
-    ks: float | None = Field(default=None, ge=0)  # N/m
-    max_current: float | None = Field(default=None, gt=0)  # A, amplifier limit on i_c
+    K: float | None = Field(default=None, ge=1e-12, le=1e3)  # N m^2/A^2
+    i0: float | None = Field(default=None, ge=1e-6, le=1e4)  # A, bias current
+    c: float | None = Field(default=None, ge=AIR_GAP[0], le=AIR_GAP[1])  # m, air gap
+    ki: float | None = Field(default=None, ge=1e-6, le=1e8)  # N/A
+    ks: float | None = Field(default=None, ge=0, le=STIFFNESS_MAX)  # N/m
+    max_current: float | None = Field(default=None, gt=0, le=1e4)  # A, amplifier limit
 
     @model_validator(mode="after")
     def _one_form(self) -> Actuator:
         physical = [v is not None for v in (self.K, self.i0, self.c)]
         coeffs = [v is not None for v in (self.ki, self.ks)]
-        if all(physical) and not any(coeffs):
-            return self
         if all(coeffs) and not any(physical):
             return self
-        raise ValueError("give either {K, i0, c} or {ki, ks}")
+        if not (all(physical) and not any(coeffs)):
+            raise ValueError("give either {K, i0, c} or {ki, ks}")
+        ki, ks = self.coefficients
+        if not (1e-6 <= ki <= 1e8 and ks <= STIFFNESS_MAX):
+            raise ValueError(f"K, i0, c give ki = {ki:.3g} N/A and ks = {ks:.3g} N/m, outside "
+                             f"1e-06 .. 1e+08 N/A and <= {STIFFNESS_MAX:g} N/m")
+        return self
 
     @property
     def coefficients(self) -> tuple[float, float]:
@@ -186,22 +248,34 @@ class Actuator(_Section):
 class Lag(_Section):
     """First-order block gain / (tau s + 1)."""
 
-    gain: float = Field(gt=0)
-    tau: float = Field(default=0.0, ge=0)  # s
+    gain: float = Field(ge=GAIN[0], le=GAIN[1])
+    tau: float = Field(default=0.0, ge=0, le=TIME_MAX)  # s
+
+    @model_validator(mode="after")
+    def _not_tiny(self) -> Lag:
+        _time_constant("tau", self.tau)
+        return self
 
 
 class PID(_Section):
-    kc: float = Field(gt=0)
-    ti: float | None = Field(default=None, gt=0)  # s, None = no integral action
-    td: float = Field(default=0.0, ge=0)  # s
-    tau_d: float = Field(default=0.0, ge=0)  # s
+    kc: float = Field(ge=GAIN[0], le=GAIN[1])
+    ti: float | None = Field(default=None, ge=1e-9, le=1e4)  # s, None = no integral
+    td: float = Field(default=0.0, ge=0, le=TIME_MAX)  # s
+    tau_d: float = Field(default=0.0, ge=0, le=TIME_MAX)  # s
     form: Literal["parallel", "series"] = "parallel"
 
     @model_validator(mode="after")
     def _causal(self) -> PID:
+        _time_constant("td", self.td)
+        _time_constant("tau_d", self.tau_d)
         if self.td > 0 and self.tau_d <= 0:
             raise ValueError("tau_d must be > 0 when td > 0 (the derivative needs a causal pole)")
         return self
+
+
+def _time_constant(name: str, value: float) -> None:
+    if 0 < value < TIME_MIN:
+        raise ValueError(f"{name}: a time constant must be 0 or >= {TIME_MIN:g} s, got {value:g}")
 
 
 def _trim(coefficients: list[float]) -> list[float]:
@@ -214,11 +288,16 @@ def _trim(coefficients: list[float]) -> list[float]:
 class TF(_Section):
     """Polynomial transfer function, highest power first (eq. 13)."""
 
-    num: list[float] = Field(min_length=1)
-    den: list[float] = Field(min_length=1)
+    num: list[float] = Field(min_length=1, max_length=MAX_TF_ORDER + 1)
+    den: list[float] = Field(min_length=1, max_length=MAX_TF_ORDER + 1)
 
     @model_validator(mode="after")
     def _proper(self) -> TF:
+        for key in ("num", "den"):
+            for i, v in enumerate(getattr(self, key)):
+                if v != 0 and not 1 / COEFF_MAX <= abs(v) <= COEFF_MAX:
+                    raise ValueError(f"{key}[{i}] = {v:.3g}: a nonzero coefficient must lie "
+                                     f"within {1 / COEFF_MAX:g} .. {COEFF_MAX:g} in magnitude")
         num, den = _trim(self.num), _trim(self.den)
         if den == [0]:
             raise ValueError("den must not be zero")
@@ -242,7 +321,7 @@ class Controller(_Section):
 
 
 class MagneticBearing(_Section):
-    name: str = Field(min_length=1)
+    name: str = Field(min_length=1, pattern=BEARING_NAME)
     actuator_node: StrictInt = Field(ge=0)
     sensor_node: StrictInt = Field(ge=0)
     stator_actuator_node: StrictInt | None = Field(default=None, ge=0)
@@ -251,24 +330,37 @@ class MagneticBearing(_Section):
     sensor: Lag  # V/m, s
     amplifier: Lag  # A/V, s
     controller: Controller
-    clearance: float | None = Field(default=None, gt=0)  # m, auxiliary bearing radial clearance
+    clearance: float | None = Field(default=None, ge=CLEARANCE[0],
+                                    le=CLEARANCE[1])  # m, auxiliary bearing radial clearance
+    # Two bearings on one rotor actuator node are refused unless this says why (e.g. a
+    # redundant actuator pair on one lamination stack): a typo in a node index is common.
+    shares_actuator_node: str | None = Field(default=None, min_length=1, max_length=200)
+
+    @model_validator(mode="after")
+    def _clearance_inside_the_gap(self) -> MagneticBearing:
+        c = self.actuator.c
+        if self.clearance is not None and c is not None and self.clearance >= c:
+            raise ValueError(f"clearance: the auxiliary bearing clearance {self.clearance:g} m "
+                             f"must be smaller than the magnetic air gap c = {c:g} m (the "
+                             "rotor must touch down before it hits the magnets)")
+        return self
 
 
 class Unbalance(_Section):
     node: StrictInt = Field(ge=0)
-    me: float = Field(ge=0)  # kg m
-    phase: float = 0.0  # rad
+    me: float = Field(ge=0, le=10.0)  # kg m
+    phase: float = Field(default=0.0, ge=-1e3, le=1e3)  # rad
 
 
 class StaticLoad(_Section):
     node: StrictInt = Field(ge=0)
-    fx: float = 0.0  # N
-    fy: float = 0.0  # N
+    fx: float = Field(default=0.0, ge=-1e9, le=1e9)  # N
+    fy: float = Field(default=0.0, ge=-1e9, le=1e9)  # N
 
 
 class ModelSettings(_Section):
     guyan: StrictBool = True
-    n_modes: StrictInt | None = Field(default=None, ge=1)
+    n_modes: StrictInt | None = Field(default=None, ge=1, le=4 * MAX_ELEMENTS + 4 * MAX_ITEMS)
 
 
 class Machine(_Section):
@@ -277,14 +369,14 @@ class Machine(_Section):
     Build with :meth:`from_yaml` or :meth:`from_dict`.
     """
 
-    name: str = "machine"
-    materials: dict[str, Material] = Field(min_length=1)
+    name: str = Field(default="machine", pattern=MACHINE_NAME)
+    materials: dict[MaterialName, Material] = Field(min_length=1, max_length=100)
     rotor: Rotor
-    supports: list[Support] = []
+    supports: list[Support] = Field(default=[], max_length=MAX_ITEMS)
     stator: Stator | None = None
-    magnetic_bearings: list[MagneticBearing] = []
-    unbalance: list[Unbalance] = []
-    static_loads: list[StaticLoad] = []
+    magnetic_bearings: list[MagneticBearing] = Field(default=[], max_length=MAX_BEARINGS)
+    unbalance: list[Unbalance] = Field(default=[], max_length=MAX_ITEMS)
+    static_loads: list[StaticLoad] = Field(default=[], max_length=MAX_ITEMS)
     gravity: StrictBool = False
     model: ModelSettings = ModelSettings()
 
@@ -323,12 +415,20 @@ class Machine(_Section):
                             f"(stator has {n_stator} nodes)"
                         )
         names = set()
+        actuators: dict[int, str] = {}
         for i, b in enumerate(self.magnetic_bearings):
             path = f"magnetic_bearings[{i}]"
             if b.name in names:
                 raise ValueError(f"{path}.name: duplicate bearing name {b.name!r}")
             names.add(b.name)
             node(f"{path}.actuator_node", b.actuator_node)
+            other = actuators.get(b.actuator_node)
+            if other is not None and b.shares_actuator_node is None:
+                raise ValueError(
+                    f"{path}.actuator_node: node {b.actuator_node} already carries bearing "
+                    f"{other!r}; one bearing per actuator node (give shares_actuator_node: "
+                    "<reason> to place two there on purpose)")
+            actuators.setdefault(b.actuator_node, b.name)
             node(f"{path}.sensor_node", b.sensor_node)
             for key in ("stator_actuator_node", "stator_sensor_node"):
                 index = getattr(b, key)
@@ -364,13 +464,13 @@ class Machine(_Section):
         """Read and validate a machine file; raises :class:`MachineError`."""
         path = Path(path)
         try:
-            text = path.read_text()
-        except OSError as exc:
-            raise MachineError(f"{path}: cannot read machine file ({exc.strerror})") from None
+            text = read_regular_file(path)
+        except YamlInputError as exc:
+            raise MachineError(f"{path}: cannot read machine file ({exc})") from None
         try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise MachineError(f"{path}: not valid YAML ({exc})") from None
+            data = load_text(text)
+        except YamlInputError as exc:
+            raise MachineError(f"{path}: {exc}") from None
         try:
             return cls.from_dict(data)
         except MachineError as exc:
@@ -427,11 +527,19 @@ def _describe(exc: ValidationError, prefix: str = "") -> str:
             op = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
                   "less_than_equal": "<="}[kind]
             bound = next(iter(err["ctx"].values()))
-            msg = f"must be {op} {bound:g}, got {err['input']!r}"
+            msg = f"must be {op} {bound:g}, got {_short(err['input'])}"
         elif "input" in err and kind != "value_error" and not isinstance(err["input"], dict):
-            msg = f"{msg}, got {err['input']!r}"
+            msg = f"{msg}, got {_short(err['input'])}"
         lines.append(f"{path}: {msg}" if path else msg)
     return "; ".join(lines)
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    """repr of an offending input, cut short: never echo a large input back."""
+    if isinstance(value, (dict, list, tuple)):
+        return f"a {type(value).__name__} of {len(value)} items"
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
 
 
 def _path(loc: tuple) -> str:
@@ -440,5 +548,8 @@ def _path(loc: tuple) -> str:
         if isinstance(part, int):
             out += f"[{part}]"
         else:
-            out += f".{part}" if out else str(part)
+            part = str(part)
+            if len(part) > 40 or not part.isprintable():
+                part = part[:40].encode("unicode_escape").decode()[:40] + "..."
+            out += f".{part}" if out else part
     return out

@@ -28,7 +28,7 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -38,6 +38,7 @@ from std_srvs.srv import Trigger
 
 from .machine import Machine
 from .node_main import run_node
+from .node_parameters import Limit, declare, refusal
 from .twin import ACTUATOR_LAWS, Twin
 
 MODES = ("lockstep", "realtime")
@@ -63,6 +64,29 @@ PARAMETERS = {
 }
 LIVE = {"speed"}  # changed without rebuilding the twin
 
+SPEED_MAX = 1e5  # rad/s (955 000 rpm: above the fastest AMB spindles, ~500 000 rpm)
+# ranges and read-only flags, shown in each descriptor and checked on every set
+# (amb_model.node_parameters); machine, mode and dt are fixed for the node's life (the
+# controller's dt must stay equal to the model's)
+LIMITS = {
+    "machine": Limit(read_only=True),
+    "mode": Limit(choices=MODES, read_only=True),
+    "dt": Limit(1e-6, 0.1, read_only=True),
+    "initial_offset": Limit(-0.1, 0.1, length=2),
+    "speed": Limit(-SPEED_MAX, SPEED_MAX),
+    "initial_speed": Limit(-SPEED_MAX, SPEED_MAX),
+    "acceleration": Limit(0.0, 1e6),
+    "speed_resolution": Limit(1e-3, 1e4),
+    "actuator_law": Limit(choices=ACTUATOR_LAWS),
+    "input_delay_steps": Limit(0, 1000, integer=True),
+    "sensor_noise": Limit(0.0, 1e-3),
+    "noise_seed": Limit(0, 2**31 - 1, integer=True),
+    "current_timeout": Limit(1e-3, 60.0),
+    "min_subscribers": Limit(0, 100, integer=True),
+    "max_steps": Limit(0, 10**12, integer=True),
+    "status_period": Limit(0.01, 60.0),
+}
+
 
 def _stamp(ns: int, out: Time) -> Time:
     out.sec, out.nanosec = divmod(ns, 1_000_000_000)
@@ -71,6 +95,9 @@ def _stamp(ns: int, out: Time) -> Time:
 
 def build_twin(p: dict) -> tuple[Machine, Twin]:
     """Validate the parameters and build the twin; ValueError names the bad parameter."""
+    reason = refusal(p, PARAMETERS, LIMITS)
+    if reason:
+        raise ValueError(reason)
     if p["mode"] not in MODES:
         raise ValueError(f"mode: expected one of {MODES}, got {p['mode']!r}")
     if p["actuator_law"] not in ACTUATOR_LAWS:
@@ -109,10 +136,7 @@ def build_twin(p: dict) -> tuple[Machine, Twin]:
 class ModelNode(Node):
     def __init__(self) -> None:
         super().__init__("amb_model")
-        for name, (default, text) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=text, dynamic_typing=True))
-        self.p = {name: self.get_parameter(name).value for name in PARAMETERS}
+        self.p, problems = declare(self, PARAMETERS, LIMITS)
         self.twin: Twin | None = None
         self.error = ""
         # deep enough that a slow recorder of a lockstep run loses nothing (reliable)
@@ -126,8 +150,14 @@ class ModelNode(Node):
         self.create_subscription(Float64, "/amb/speed_command", self._on_speed_command, 10)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self._timer = None
+        self._status_timer = None
         self._t_status = time.monotonic()
-        self._configure(self.p)
+        if problems:
+            self.twin, self.error = None, problems[0]
+            self.get_logger().error(f"refused: {problems[0]}; idle until a valid "
+                                    "configuration is set")
+        else:
+            self._configure(self.p)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
     # ------------------------------------------------------------------ configuration
@@ -172,15 +202,26 @@ class ModelNode(Node):
             f"{p['actuator_law']} actuator, delay {p['input_delay_steps']}")
 
     def create_timer_status(self) -> None:
-        if getattr(self, "_status_timer", None) is None and self.p["mode"] == "realtime":
-            self._status_timer = self.create_timer(float(self.p["status_period"]),
-                                                   self._publish_status)
+        """The realtime status timer at the current status_period (re-made when it
+        changed: an accepted change is applied). Lockstep checks the period per step."""
+        period = float(self.p["status_period"])
+        timer = self._status_timer
+        if timer is not None and (self.p["mode"] != "realtime"
+                                  or timer.timer_period_ns != round(period * 1e9)):
+            self.destroy_timer(timer)
+            self._status_timer = timer = None
+        if timer is None and self.p["mode"] == "realtime":
+            self._status_timer = self.create_timer(period, self._publish_status)
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         new = dict(self.p)
         for prm in params:
             if prm.name in PARAMETERS:
                 new[prm.name] = prm.value
+        reason = refusal(new, PARAMETERS, LIMITS, params)
+        if reason:
+            self.get_logger().warn(f"parameters refused: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
         if all(prm.name in LIVE for prm in params) and self.twin is not None:
             try:
                 self.twin.set_target_speed(new["speed"])
@@ -223,8 +264,13 @@ class ModelNode(Node):
         self._last_answer = time.monotonic()
 
     def _on_speed_command(self, msg: Float64) -> None:
-        if self.twin is not None and math.isfinite(msg.data):
-            self.twin.set_target_speed(msg.data)
+        if self.twin is None:
+            return
+        if not (math.isfinite(msg.data) and abs(msg.data) <= SPEED_MAX):
+            self.get_logger().warn(f"speed command refused: {msg.data!r} rad/s is outside "
+                                   f"+-{SPEED_MAX:g}", throttle_duration_sec=5.0)
+            return
+        self.twin.set_target_speed(msg.data)
 
     def _on_reset(self, request, response):
         if self.twin is None:

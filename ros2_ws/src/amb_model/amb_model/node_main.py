@@ -1,20 +1,45 @@
 """The process lifecycle every node of the twin shares (ROS side, not core).
 
-``rclpy.init``, one SingleThreadedExecutor (ROS_NOTES: the multi-threaded one stalls
-here), spin with ``spin_once`` (or the node's own ``run(executor)`` loop, as the lockstep
-model has), then a clean shutdown on Ctrl-C / SIGINT: ``close()`` if the node has one,
-``destroy_node()``, ``rclpy.try_shutdown()``.
+``rclpy.init``, one SingleThreadedExecutor (the multi-threaded one stalls here), spin
+with ``spin_once`` (or the node's own ``run(executor)`` loop, as the lockstep model has),
+then a clean shutdown on Ctrl-C / SIGINT: ``close()`` if the node has one,
+``destroy_node()``, ``rclpy.try_shutdown()``, exit status 0.
+
+Why SIGINT is tracked here: rclpy's signal handler shuts the context down
+asynchronously and then raises KeyboardInterrupt through Python's handler, wherever the
+main thread is. Landing inside a pybind11 call, it surfaces as another exception (e.g.
+``RuntimeError: Unable to convert call argument '0' ...``) while ``rclpy.ok()`` can still
+be True, and the node exited 1. The handler installed here before ``rclpy.init`` (rclpy
+chains to it) records the signal, so any exception after it is part of the stop; a second
+SIGINT during the shutdown is absorbed instead of interrupting the clean-up.
 """
 
 from __future__ import annotations
 
 import faulthandler
 import signal
+import threading
 from collections.abc import Callable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+
+from .dds_loopback import use_loopback
+
+_stopping = threading.Event()
+
+
+def stopping() -> bool:
+    """True once this process got SIGINT (its node is shutting down)."""
+    return _stopping.is_set()
+
+
+def _on_sigint(signum, frame) -> None:  # noqa: ANN001 - signal handler signature
+    if _stopping.is_set():
+        return  # already stopping: let the clean-up finish
+    _stopping.set()
+    raise KeyboardInterrupt
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> None:
@@ -24,9 +49,11 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> None
     a node that does not stop on SIGINT before they kill it, so a hang leaves its trace.
     """
     faulthandler.register(signal.SIGUSR1, all_threads=True)
-    rclpy.init(args=args)
+    use_loopback()  # the loopback Fast DDS profile unless the user chose one
+    signal.signal(signal.SIGINT, _on_sigint)  # before rclpy.init: rclpy chains to it
     node = None
     try:
+        rclpy.init(args=args)
         node = factory()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
@@ -34,17 +61,19 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> None
         if run is not None:
             run(executor)
         else:
-            while rclpy.ok():
+            while rclpy.ok() and not _stopping.is_set():
                 executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
-        if rclpy.ok():  # a callback caught mid-shutdown by SIGINT is not an error
+        if rclpy.ok() and not _stopping.is_set():  # an error, not a stop that raced one
             raise
     finally:
-        if node is not None:
-            close = getattr(node, "close", None)
-            if close is not None:
-                close()
-            node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            if node is not None:
+                close = getattr(node, "close", None)
+                if close is not None:
+                    close()
+                node.destroy_node()
+        finally:
+            rclpy.try_shutdown()

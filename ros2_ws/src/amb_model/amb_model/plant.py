@@ -19,7 +19,7 @@ import scipy.linalg as la
 from .amb_element import AmbElement, bearing_elements
 from .assembly import MechanicalModel, assemble
 from .guyan import guyan_transformation, project
-from .machine import Machine
+from .machine import Machine, MachineError
 from .modal import ModalBasis, modal_basis
 
 
@@ -42,9 +42,31 @@ def reduce(model: MechanicalModel, guyan: bool = True, n_modes: int | None = Non
     The modes come from the non-rotating mechanical model with passive supports and
     without the bearings' negative stiffness (API.md).
     """
-    T = guyan_transformation(model.K, model.master_dofs) if guyan else np.eye(model.n_dofs)
-    basis = modal_basis(project(T, model.M), project(T, model.K), n_modes)
+    _finite("assembly", model.M, model.K, model.C, model.G)
+    try:
+        T = guyan_transformation(model.K, model.master_dofs) if guyan else np.eye(model.n_dofs)
+    except RuntimeError as exc:  # splu: "Factor is exactly singular"
+        raise MachineError("model.guyan: the slopes cannot be condensed onto the translations "
+                           f"(K_ss is singular: {exc}); set model.guyan: false") from None
+    Mr, Kr = project(T, model.M), project(T, model.K)
+    _finite("model.guyan: the condensed model", Mr, Kr)
+    try:
+        basis = modal_basis(Mr, Kr, n_modes)
+    except (la.LinAlgError, ValueError) as exc:
+        raise MachineError("rotor: no modal basis (the mass matrix is not positive definite "
+                           f"or the eigensolver failed: {' '.join(str(exc).split())[:120]})"
+                           ) from None
+    _finite("rotor: the modal basis", basis.omega2, basis.vectors)
     return Reduction(T=T, basis=basis)
+
+
+def _finite(what: str, *arrays) -> None:
+    """MachineError if a matrix built from a loaded machine holds inf or nan."""
+    for a in arrays:
+        data = a.data if hasattr(a, "tocsr") else np.asarray(a)
+        if not np.all(np.isfinite(data)):
+            raise MachineError(f"{what}: non-finite matrix entries (the machine's numbers "
+                               "span too many decades to be combined in double precision)")
 
 
 @dataclass(frozen=True)
@@ -95,7 +117,12 @@ def modal_plant(machine: Machine, bearings: bool = True) -> ModalPlant:
         K = K + e.negative_stiffness(nd)
     Kbar = Psi.T @ (K @ Psi)  # eq. 16: K + K_u
 
-    chol = la.cho_factor(Mbar)
+    _finite("model: the modal matrices", Mbar, Cbar, Gbar, Crbar, Kbar)
+    try:
+        chol = la.cho_factor(Mbar)
+    except la.LinAlgError:
+        raise MachineError("rotor: the projected mass matrix is not positive definite "
+                           "(retain fewer modes, or give the massless DOFs some mass)") from None
 
     def minv(X: np.ndarray) -> np.ndarray:
         return la.cho_solve(chol, X)
@@ -114,6 +141,7 @@ def modal_plant(machine: Machine, bearings: bool = True) -> ModalPlant:
         B_current = np.zeros((2 * n, 0), dtype=complex)
         C_sensor = np.zeros((0, 2 * n), dtype=complex)
     C_nodes = np.hstack([np.zeros((model.n_rotor_nodes, n)), Psi[model.translation_dofs]])
+    _finite("model: the modal state space", A0, A1, force, B_current, C_sensor)
 
     return ModalPlant(
         A0=A0,

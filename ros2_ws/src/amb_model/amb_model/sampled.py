@@ -16,7 +16,7 @@ import numpy as np
 import scipy.linalg as la
 
 from .loads import static_force, unbalance_force
-from .machine import Machine
+from .machine import Machine, MachineError
 from .plant import ModalPlant, modal_plant
 from .sensor import sensor_lag
 
@@ -88,7 +88,12 @@ def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray
     aug = np.zeros((n + m, n + m), dtype=np.result_type(A, B, complex))
     aug[:n, :n] = A * dt
     aug[:n, n:] = B * dt
+    if not np.all(np.isfinite(aug)):
+        raise MachineError(f"sampling at dt = {dt:g} s: non-finite plant matrix entries")
     E = la.expm(aug)
+    if not np.all(np.isfinite(E)):
+        raise MachineError(f"sampling at dt = {dt:g} s: the exact discretisation overflows "
+                           "(a mode far faster than the period; a smaller dt or fewer modes)")
     return E[:n, :n], E[:n, n:]
 
 
