@@ -21,8 +21,15 @@ SHELL := /bin/bash
 MAKEFLAGS += --no-builtin-rules
 .DELETE_ON_ERROR:
 
-# Default DDS discovery multicasts on the network interface: keep ROS on this host.
-export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+# Keep DDS on this host, on the wire too: the Fast DDS profile binds every socket to
+# 127.0.0.1 (README "Network: loopback by default"). rmw_fastrtps applies a profile as
+# written only with the SYSTEM_DEFAULT range; its LOCALHOST range adds a UDP transport on
+# every interface. Without the profile file, refuse to run rather than multicast.
+DDS_PROFILE := $(CURDIR)/config/dds/fastdds_loopback.xml
+$(if $(wildcard $(DDS_PROFILE)),,$(error $(DDS_PROFILE) is missing))
+export FASTRTPS_DEFAULT_PROFILES_FILE := $(DDS_PROFILE)
+export FASTDDS_DEFAULT_PROFILES_FILE := $(DDS_PROFILE)
+export ROS_AUTOMATIC_DISCOVERY_RANGE := SYSTEM_DEFAULT
 
 # The state matrices here are small (tens to hundreds of states) and the machine has two
 # cores shared with the node processes of the integration tests: threaded BLAS only adds

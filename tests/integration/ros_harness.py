@@ -1,7 +1,8 @@
 """Start the twin's node processes and talk to them from a test, on loopback only.
 
 Every run gets its own ``ROS_DOMAIN_ID`` (from the test process id and a counter, in
-1..101), ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a temporary ``HOME``. Nodes run
+1..101), the loopback Fast DDS profile of ``config/dds`` (every socket on 127.0.0.1, see
+:mod:`amb_model.dds_loopback`) and a temporary ``HOME``. Nodes run
 as ``python -m pkg.module --ros-args --params-file ...``; their output is captured to a
 file for the failure message; they are stopped with SIGINT, then SIGKILL after a timeout.
 Waiting is on discovery and on data, never on fixed sleeps.
@@ -18,6 +19,8 @@ import time
 from pathlib import Path
 
 import yaml
+
+from amb_model.dds_loopback import PROFILE_VARIABLES, loopback_env
 
 REPO = Path(__file__).resolve().parents[2]
 PKG_DIRS = [str(REPO / "ros2_ws" / "src" / p) for p in ("amb_model", "amb_controller",
@@ -36,14 +39,23 @@ def new_domain_id() -> int:
 # killed (the crash test does that on purpose), and a later participant can then lose
 # data silently. The tests talk over UDP on loopback only, the pytest process included.
 TRANSPORT = {"FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
-os.environ.update(TRANSPORT)
+
+
+def dds_env(env: dict[str, str]) -> dict[str, str]:
+    """``env`` with the shipped loopback profile, whatever the caller's environment held
+    (the profile's only transport is UDPv4 on 127.0.0.1: no shared memory either)."""
+    env = {k: v for k, v in env.items()
+           if k not in (*PROFILE_VARIABLES, "ROS_AUTOMATIC_DISCOVERY_RANGE")}
+    return loopback_env(env) | TRANSPORT
+
+
+os.environ.update(dds_env(dict(os.environ)))  # the test's own participants (probes) too
 
 
 def ros_env(home: Path, domain_id: int) -> dict[str, str]:
-    env = dict(os.environ) | TRANSPORT
+    env = dds_env(dict(os.environ))
     inherited = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
     env["PYTHONPATH"] = os.pathsep.join(PKG_DIRS + inherited)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["ROS_DOMAIN_ID"] = str(domain_id)
     env["HOME"] = str(home)
     env["RERUN_ANALYTICS"] = "0"
@@ -101,7 +113,7 @@ class Probe:
     """The test's own ROS node (own context, same domain): record topics, call services."""
 
     def __init__(self, domain_id: int, name: str = "probe") -> None:
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        os.environ.update(dds_env(dict(os.environ)))
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 

@@ -103,7 +103,12 @@ def test_valid_machines_load_and_every_analysis_works_or_says_why(d):
     machine = Machine.from_dict(d)  # the valid strategy stays inside the bounds
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        done = run_analyses(machine)
+        try:
+            done = run_analyses(machine)
+        except BaseException as exc:
+            _tally(f"DEFECT {type(exc).__name__}: {' '.join(str(exc).split())[:200]}")
+            raise
+    _tally(f"loaded {len(done)}")
     # the eigenvalue analyses never need more than a loaded machine
     assert {"eigenvalues", "open_loop", "campbell"} <= set(done), done
 

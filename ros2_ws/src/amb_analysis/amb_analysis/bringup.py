@@ -64,18 +64,19 @@ def _child_setup(nice: int):
 def package_path_env(env: dict[str, str] | None = None) -> dict[str, str]:
     """The environment for a node process: this one's, with the three packages' source
     (or install) directories on ``PYTHONPATH`` so ``python -m pkg.node`` finds them from
-    any working directory, and DDS discovery kept on this host unless set otherwise."""
+    any working directory, and DDS kept on this host: the loopback Fast DDS profile unless
+    the user chose a profile (:func:`amb_model.dds_loopback.loopback_env`)."""
     import amb_analysis
     import amb_controller
     import amb_model
+    from amb_model.dds_loopback import loopback_env
 
     env = dict(os.environ if env is None else env)
     dirs = [str(Path(m.__file__).resolve().parent.parent)
             for m in (amb_model, amb_controller, amb_analysis)]
     inherited = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
     env["PYTHONPATH"] = os.pathsep.join(dict.fromkeys(dirs + inherited))
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    return env
+    return loopback_env(env)
 
 
 @dataclass
@@ -201,7 +202,9 @@ def main(argv=None) -> int:
     ap.add_argument("--analysis", action="store_true", help="also start the analysis node")
     ap.add_argument("--timeout", type=float, default=30.0, help="discovery timeout [s]")
     a = ap.parse_args(argv)
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    from amb_model.dds_loopback import use_loopback
+
+    use_loopback()  # our own participant (wait_for_discovery) too
     machine = str(a.machine.resolve())
     wanted = ["controller", "model"] + (["viewer"] if a.viewer else []) + \
         (["analysis"] if a.analysis else [])

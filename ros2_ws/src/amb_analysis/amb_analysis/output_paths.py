@@ -22,8 +22,9 @@ class OutputPathError(ValueError):
 
 def safe_stem(text: str, limit: int = 100) -> str:
     """``text`` as a file-name stem: runs of characters other than letters, digits, ``_``,
-    ``.``, ``-`` become ``_``, no leading dot or dash, at most ``limit`` characters."""
-    stem = _UNSAFE.sub("_", str(text)).lstrip(".-")[:limit]
+    ``.``, ``-`` become ``_``, dots never twice in a row, no leading dot or dash, at most
+    ``limit`` characters."""
+    stem = re.sub(r"\.{2,}", ".", _UNSAFE.sub("_", str(text))).lstrip(".-")[:limit]
     return stem or "_"
 
 

@@ -597,7 +597,9 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.steps < 100:
         ap.error("--steps: need at least 100 samples")
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    from amb_model.dds_loopback import use_loopback
+
+    use_loopback()  # the loopback Fast DDS profile, for our own participant too
     for k, v in TRANSPORT.items():  # for this client and, inherited, for every node
         os.environ.setdefault(k, v)
     t_wall = time.monotonic()

@@ -220,7 +220,10 @@ class ControllerNode(Node):
         if self.bank is not None:
             st.values = [KeyValue(key=k, value=str(v)) for k, v in (
                 ("enabled", self.bank.enabled), ("gain_scale", self.bank.gain_scale),
-                ("samples", self._samples), ("tripped", self._tripped))]
+                ("samples", self._samples), ("tripped", self._tripped),
+                # the periods the timer runs at (an accepted change is applied), [s]
+                ("status_period", self.p["status_period"]),
+                ("timer_period", self._timer.timer_period_ns * 1e-9))]
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(arr)

@@ -1,0 +1,89 @@
+"""Clean shutdown, always: every node stopped by SIGINT at a random moment after it is up
+exits 0, AMB_SHUTDOWN_STOPS times each (default 6; `make fuzz` runs 50).
+
+The model and controller are stopped as running pairs (lockstep stepping, answers in
+flight), in random order; the analysis node and the orbit viewer alone. Processes start
+in parallel batches; a node counts as up once its /rosout publisher is discovered."""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import time
+
+import pytest
+
+pytest.importorskip("rclpy")
+
+import ros_harness as rh  # noqa: E402
+
+STOPS = int(os.environ.get("AMB_SHUTDOWN_STOPS", "6"))
+BATCH = 3  # groups started together
+
+
+def _group(kind: str, workdir, env) -> list[rh.NodeProcess]:
+    machine = str(rh.MACHINE)
+    if kind == "twin":
+        return [rh.NodeProcess("amb_controller.controller_node", {"machine": machine},
+                               workdir, env),
+                rh.NodeProcess("amb_model.model_node", {"machine": machine,
+                                                        "status_period": 0.05}, workdir, env)]
+    if kind == "analysis":
+        return [rh.NodeProcess("amb_analysis.analysis_node",
+                               {"machine": machine, "output_dir": str(workdir / "out")},
+                               workdir, env)]
+    return [rh.NodeProcess("amb_analysis.orbit_viewer", {"output": str(workdir / "o.rrd")},
+                           workdir, env)]
+
+
+@pytest.mark.parametrize("kind", ["twin", "analysis", "orbit_viewer"])
+def test_every_node_exits_0_on_sigint_every_time(tmp_path, kind):
+    rng = random.Random(f"{kind}-{STOPS}")
+    codes: list[tuple[str, int | None]] = []
+    failures = []
+    for start in range(0, STOPS, BATCH):
+        groups = []
+        dom = rh.new_domain_id()
+        probe = rh.Probe(dom, name=f"stopper_{start}")
+        try:
+            for i in range(start, min(start + BATCH, STOPS)):
+                wd = tmp_path / f"{i}"
+                groups.append(_group(kind, wd, rh.ros_env(wd, dom)))
+            procs = [p for g in groups for p in g]
+            need, node = len(procs) + 1, probe.node
+            probe.spin_until(lambda n=node, k=need: n.count_publishers("/rosout") >= k,
+                             90, f"{len(procs)} nodes up", watch=tuple(procs))
+            for g in groups:  # each group at its own random moment, while it runs
+                t_stop = time.monotonic() + rng.uniform(0.0, 0.4)
+                probe.spin_until(lambda t=t_stop: time.monotonic() >= t, 5.0)
+                rng.shuffle(g)
+                for p in g:
+                    p.proc.send_signal(signal.SIGINT)
+        except (TimeoutError, RuntimeError) as exc:  # not up: stop them anyway, counted
+            failures.append(f"batch {start}: {exc}")
+            for g in groups:
+                for p in g:
+                    if p.alive():
+                        p.proc.send_signal(signal.SIGINT)
+        finally:
+            probe.close()
+        for g in groups:
+            for p in g:
+                try:
+                    p.proc.wait(timeout=30)
+                except subprocess.TimeoutExpired:
+                    p.proc.kill()
+                    p.proc.wait()
+                p._log.close()
+                codes.append((p.name, p.proc.returncode))
+                if p.proc.returncode != 0:
+                    failures.append(f"{p.name} exit {p.proc.returncode}:\n"
+                                    + p.log_path.read_text(errors="replace")[-1500:])
+    per_node = {}
+    for name, code in codes:
+        per_node.setdefault(name, []).append(code)
+    print({n: f"{c.count(0)} of {len(c)} exit 0" for n, c in per_node.items()})
+    assert not failures, "\n".join(failures)
+    assert all(len(c) == STOPS for c in per_node.values()), per_node
