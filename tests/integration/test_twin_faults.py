@@ -114,23 +114,25 @@ def test_bad_parameters_and_a_bad_machine_file_are_refused_with_the_reason_and_n
         assert "mode: expected one of ('lockstep', 'realtime'), got 'bogus'" in \
             _latest(diags, "amb_model: twin")["message"]
 
-        ok = probe.set_parameters("amb_controller", machine=str(rh.MACHINE))
-        assert ok[0].successful, ok[0].reason
-        for name, value, why in (("gain_scale", -1.0, "gain_scale: must be a finite number >= 0"),
-                                 ("dt", 0.0, "dt: must be a number > 0"),
+        # machine, mode and dt are read-only: fixed at start, refused at runtime with the
+        # reason (a node that refused its start configuration stays up and says why)
+        for name, value, why in (("machine", str(rh.MACHINE), "read-only"),
+                                 ("gain_scale", -1.0, "gain_scale"),
+                                 ("dt", 0.0, "read-only"),
                                  ("method", "euler", "method: expected one of"),
-                                 ("machine", str(bad_file), "sensor.tau: must be >= 0")):
+                                 ("machine", str(bad_file), "read-only")):
             r = probe.set_parameters("amb_controller", **{name: value})[0]
             assert not r.successful and why in r.reason, (name, r.reason)
         reply = probe.call(SetBool, "/amb_controller/enable", SetBool.Request(data=False))
-        assert reply.success and "dropped" in reply.message
+        assert not reply.success and "not configured" in reply.message
+        assert "sensor.tau" in reply.message
 
         r = probe.set_parameters("amb_model", mode="realtime", dt=1e-3)[0]
-        assert r.successful, r.reason
+        assert not r.successful and "read-only" in r.reason, r.reason
         r = probe.set_parameters("amb_model", input_delay_steps=-1)[0]
-        assert not r.successful and "input_delay_steps: must be an integer >= 0" in r.reason
+        assert not r.successful and "input_delay_steps" in r.reason, r.reason
         r = probe.set_parameters("amb_model", machine=str(bad_file))[0]
-        assert not r.successful and "sensor.tau" in r.reason
+        assert not r.successful and "read-only" in r.reason, r.reason
         assert ctrl.alive() and model.alive()
         print("refused:", r.reason)
     finally:
