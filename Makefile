@@ -5,6 +5,8 @@
 #   make demo    setup, then a summary of config/machines and the twin demo (writes out/)
 #   make test    setup, then the whole pytest suite
 #   make lint    ruff check .
+#   make fuzz    setup, then the long property-based run (10 000 mutated machines) and the
+#                50-stop shutdown test of every node (FUZZ_MINUTES bounds the machine run)
 #   make bench   setup, then every benchmarks/*.py
 #   make paper   setup, then the paper's numerical example report in docs/paper/
 #   make demo-paper  setup, then the twin demo on the paper's motor (writes out/paper_demo)
@@ -19,8 +21,15 @@ SHELL := /bin/bash
 MAKEFLAGS += --no-builtin-rules
 .DELETE_ON_ERROR:
 
-# Default DDS discovery multicasts on the network interface: keep ROS on this host.
-export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+# Keep DDS on this host, on the wire too: the Fast DDS profile binds every socket to
+# 127.0.0.1 (README "Network: loopback by default"). rmw_fastrtps applies a profile as
+# written only with the SYSTEM_DEFAULT range; its LOCALHOST range adds a UDP transport on
+# every interface. Without the profile file, refuse to run rather than multicast.
+DDS_PROFILE := $(CURDIR)/config/dds/fastdds_loopback.xml
+$(if $(wildcard $(DDS_PROFILE)),,$(error $(DDS_PROFILE) is missing))
+export FASTRTPS_DEFAULT_PROFILES_FILE := $(DDS_PROFILE)
+export FASTDDS_DEFAULT_PROFILES_FILE := $(DDS_PROFILE)
+export ROS_AUTOMATIC_DISCOVERY_RANGE := SYSTEM_DEFAULT
 
 # The state matrices here are small (tens to hundreds of states) and the machine has two
 # cores shared with the node processes of the integration tests: threaded BLAS only adds
@@ -53,7 +62,7 @@ PKG_FILES := $(shell find $(SRC_DIR) -type f \( -name package.xml -o -name setup
   -o -name setup.cfg -o -name '*.py' -o -path '*/resource/*' \) \
   -not -path '*/__pycache__/*' -not -path '*.egg-info/*' 2>/dev/null)
 
-.PHONY: help setup venv build demo test lint bench clean distclean
+.PHONY: help setup venv build demo test lint fuzz bench clean distclean
 .PHONY: paper demo-paper
 
 help:
@@ -109,6 +118,19 @@ test: setup
 
 lint: $(VENV)/.stamp
 	$(VENV)/bin/ruff check .
+
+# Long runs of what `make test` samples: every exception but MachineError from a loaded
+# machine is a defect (hypothesis prints the machine that raised it), and every node must
+# exit 0 on SIGINT at any moment.
+FUZZ_MINUTES ?= 30
+fuzz: setup
+	@mkdir -p out && rm -f out/fuzz_tally.txt
+	HYPOTHESIS_PROFILE=fuzz AMB_FUZZ_TALLY=out/fuzz_tally.txt timeout $$(( $(FUZZ_MINUTES) * 60 )) \
+	  $(PY) -m pytest -q -p no:cacheprovider --hypothesis-show-statistics \
+	  tests/unit/test_machine_fuzz.py || test $$? -eq 124
+	@echo "fuzz: $$(wc -l < out/fuzz_tally.txt) machines, $$(grep -c '^loaded' out/fuzz_tally.txt) loaded," \
+	  "$$(grep -c '^DEFECT' out/fuzz_tally.txt || true) defects (out/fuzz_tally.txt)"
+	AMB_SHUTDOWN_STOPS=50 $(PY) -m pytest -q -p no:cacheprovider tests/integration/test_clean_shutdown.py
 
 bench: setup
 	@shopt -s nullglob; files=(benchmarks/*.py); \

@@ -26,6 +26,7 @@ from amb_model.machine import Machine, MachineError
 from amb_model.plausibility import plausibility_warnings
 
 from .campbell import campbell, eigen_loci, root_locus
+from .output_paths import inside, safe_stem
 from .outputs import write_result
 from .response import static_response, unbalance_response
 from .sensitivity import sensitivity
@@ -257,8 +258,10 @@ def design_arguments(p: argparse.ArgumentParser) -> None:
 def _write(result, out: Path, stem: str, recording=None) -> list[Path]:
     """A design view's CSV, JSON and PNG as ``out/<stem>.*`` (numbers first), and its
     rerun view into ``recording`` when given."""
-    files = [result.to_csv(out / f"{stem}.csv"), result.to_json(out / f"{stem}.json"),
-             result.plot(out / f"{stem}.png")]
+    stem = safe_stem(stem)  # machine data in names: sanitised, every path checked inside out
+    files = [result.to_csv(inside(out, f"{stem}.csv")),
+             result.to_json(inside(out, f"{stem}.json")),
+             result.plot(inside(out, f"{stem}.png"))]
     if recording is not None:
         result.log_to(recording)
     return files
@@ -268,7 +271,7 @@ def _with_rrd(out: Path, command: str, machine: Machine, body) -> list[Path]:
     """Run ``body(recording)`` with a rerun recording to ``out/<command>.rrd``."""
     from .rerun_views import recording_to_file  # rerun loads only when there is output
 
-    rrd = out / f"{command}.rrd"
+    rrd = inside(out, f"{safe_stem(command)}.rrd")
     recording = recording_to_file(rrd, f"amb_analysis_{command}_{machine.name}")
     try:
         files = body(recording)

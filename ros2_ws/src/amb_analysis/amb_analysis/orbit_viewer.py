@@ -27,13 +27,13 @@ from pathlib import Path
 
 import numpy as np
 import rerun as rr
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from amb_model.machine import Machine
 from amb_model.node_main import run_node
+from amb_model.node_parameters import Limit, declare
 
 from .orbit_layout import (
     OrbitTraces,
@@ -60,6 +60,14 @@ PARAMETERS = {
     "max_delay": (20.0, "longest wait before a .rrd batch is written anyway [s]"),
     "orbit_rotations": (5.0, "rotations of samples in each orbit trace [-]"),
     "orbit_range_um": (300.0, "orbit view half-width without a machine file [um]"),
+}
+# every parameter shapes what is built at start (sink, servers, timer, buffer): read-only
+LIMITS = {
+    "output": Limit(read_only=True),
+    "flush_rate": Limit(0.1, 1000.0, read_only=True),
+    "web_port": Limit(1024, 65535, integer=True, read_only=True),
+    "grpc_port": Limit(1024, 65535, integer=True, read_only=True),
+    "capacity": Limit(1, 10_000_000, integer=True, read_only=True),
 }
 
 
@@ -123,10 +131,10 @@ def viewer_env() -> dict[str, str]:
 class OrbitViewer(Node):
     def __init__(self) -> None:
         super().__init__("amb_orbit_viewer")
-        for name, (default, text) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=text,
-                                                                      dynamic_typing=True))
-        p = {n: self.get_parameter(n).value for n in PARAMETERS}
+        p, problems = declare(self, PARAMETERS, LIMITS)
+        if problems:  # nothing to fall back on: say why and stop (exit status 1)
+            self.get_logger().error(f"refused: {problems[0]}")
+            raise SystemExit(1)
         self.rec = rr.RecordingStream("amb_orbits")
         self._server: subprocess.Popen | None = None
         self._clearance_um: dict[str, float] = {}

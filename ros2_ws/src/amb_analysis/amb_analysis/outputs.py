@@ -5,12 +5,16 @@ line, the ROS node and the library.
 ``unbalance_response``, ``static_response``, ``sensitivity_<bearing>_<axis>``,
 ``api617``); :func:`write_result` writes its bundle ``<stem>.csv``, ``.json``, ``.png``
 and ``.rrd`` into one folder, CSV and JSON first so the numbers survive a failing figure.
+Every path is resolved and must lie inside that folder (:mod:`.output_paths`): a name built
+from machine data cannot leave it.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import Any
+
+from .output_paths import inside, safe_stem
 
 _STEMS = {
     "Campbell": "campbell",
@@ -39,12 +43,12 @@ def write_result(result: Any, out: str | Path, plot_options: dict | None = None,
     **plot_options)``) and, with ``recording``, ``.rrd``; returns the paths written."""
     from .rerun_views import recording_to_file  # rerun loads only when there is output
 
-    out = Path(out)
-    stem = file_stem(result)
-    files = [result.to_csv(out / f"{stem}.csv"), result.to_json(out / f"{stem}.json"),
-             result.plot(out / f"{stem}.png", **(plot_options or {}))]
+    stem = safe_stem(file_stem(result))
+    paths = {ext: inside(out, f"{stem}.{ext}") for ext in ("csv", "json", "png", "rrd")}
+    files = [result.to_csv(paths["csv"]), result.to_json(paths["json"]),
+             result.plot(paths["png"], **(plot_options or {}))]
     if recording:
-        rrd = out / f"{stem}.rrd"
+        rrd = paths["rrd"]
         rec = recording_to_file(rrd, f"amb_analysis_{stem}_{result.machine_name}")
         try:
             result.log_to(rec)

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as la
 
-from amb_model.machine import Machine
+from amb_model.machine import Machine, MachineError
 
 from . import arguments, export, modal_response
 from .closed_loop import closed_loop
@@ -181,7 +181,7 @@ def unbalance_response(machine: Machine, speeds, nodes=None, progress=None,
     check fails; ``"modal"`` raises instead of falling back (:mod:`.modal_response`).
     """
     if not machine.unbalance:
-        raise ValueError("unbalance: the machine file defines no unbalance")
+        raise MachineError("unbalance: the machine file defines no unbalance")
     method = modal_response.check_method(method)
     nodes = _nodes(machine, nodes)
     speeds = arguments.sweep("speeds", speeds)
@@ -191,7 +191,12 @@ def unbalance_response(machine: Machine, speeds, nodes=None, progress=None,
     eye = np.eye(loop.n_states)
 
     def direct(w: float) -> np.ndarray:
-        return out @ la.solve(1j * w * eye - loop.A0 - w * loop.A1, w**2 * b, check_finite=False)
+        try:
+            zeta = la.solve(1j * w * eye - loop.A0 - w * loop.A1, w**2 * b, check_finite=False)
+        except la.LinAlgError:
+            raise MachineError(f"unbalance: the loop is singular at {w:.6g} rad/s (an "
+                               "undamped mode exactly at the spin speed)") from None
+        return out @ zeta
 
     result = None
     if method != "direct":
@@ -236,9 +241,9 @@ def static_response(machine: Machine, speed: float = 0.0) -> StaticResponse:
     f = loop.static_force(machine)
     try:
         zeta = la.solve(-loop.A(speed), loop.B_force @ f)
-    except la.LinAlgError as exc:
-        raise ValueError("static response: A_CL is singular (an unsuspended rigid-body "
-                         "mode?)") from exc
+    except la.LinAlgError:
+        raise MachineError("static response: A_CL is singular (an unsuspended rigid-body "
+                           "mode?)") from None
     return StaticResponse(
         speed=float(speed),
         positions=machine.node_positions,

@@ -60,7 +60,10 @@ def _eigen_chunk(A0: np.ndarray, A1: np.ndarray, params: np.ndarray, controller_
     tracking needs from it; numpy's linalg releases the GIL, so chunks run in threads."""
     M = A0[None] + params[:, None, None] * A1[None]
     s, V = np.linalg.eig(M)
-    W = np.linalg.inv(V)
+    try:
+        W = np.linalg.inv(V)
+    except np.linalg.LinAlgError:  # a defective A (e.g. the double zero of a free rigid body)
+        W = np.linalg.pinv(V)
     P = np.abs(V * np.swapaxes(W, -1, -2))  # P[p, k, j] = |v_kj w_jk|
     ctrl = P[:, controller_states].sum(axis=1) / P.sum(axis=1)
     # ds/dp = w^H A1 v over the rows and columns where A1 is non-zero (the plant's

@@ -12,7 +12,6 @@ from its first sample. Keeps DDS on this host.
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 import sys
 import time
@@ -82,7 +81,9 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     if a.bag is not None and a.bag.exists():
         ap.error(f"--bag: {a.bag} exists already (a bag is never overwritten)")
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    from amb_model.dds_loopback import use_loopback
+
+    use_loopback()  # the loopback Fast DDS profile, for our own participant too
     machine = str(a.machine.resolve())
     recorders = (["viewer"] if a.viewer else []) + (["bag"] if a.bag else [])
     # recorders first: a lockstep model waits for their acks, the controller answers

@@ -66,12 +66,14 @@ def package_path_env(env: Mapping[str, str] | None = None) -> dict[str, str]:
     from any working directory, and DDS discovery kept on this host unless set."""
     import importlib
 
+    from amb_model.dds_loopback import loopback_env
+
     env = dict(os.environ if env is None else env)
     dirs = [str(Path(importlib.import_module(p).__file__).resolve().parent.parent)
             for p in PACKAGES]
     inherited = [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]
     env["PYTHONPATH"] = os.pathsep.join(dict.fromkeys(dirs + inherited))
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env = loopback_env(env)  # the loopback Fast DDS profile unless the user chose one
     env.setdefault("PYTHONUNBUFFERED", "1")
     return env
 

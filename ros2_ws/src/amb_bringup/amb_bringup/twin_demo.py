@@ -83,11 +83,11 @@ def recorded_orbits(rrd: Path) -> dict[str, int]:
 
 
 def _analysis_overrides(config: Path, plan: Plan, out: Path) -> dict:
-    import yaml
+    from amb_model.safe_yaml import load_file
 
     over = {"machine": str(plan.path.resolve()), "output_dir": str((out / "analysis").resolve())}
     try:
-        p = yaml.safe_load((config / supervisor.NODES["analysis"][1]).read_text())
+        p = load_file(config / supervisor.NODES["analysis"][1])  # bounded, regular files only
         vmax = float(p["/**"]["ros__parameters"].get("speed_max_rpm", 0.0))
     except (OSError, KeyError, TypeError, ValueError):
         vmax = 0.0
@@ -259,7 +259,9 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     if a.steps < 100:
         ap.error("--steps: need at least 100 samples")
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    from amb_model.dds_loopback import use_loopback
+
+    use_loopback()  # the loopback Fast DDS profile, for our own participant too
     for k, v in TRANSPORT.items():  # for this client and, inherited, for every node
         os.environ.setdefault(k, v)
     t_wall = time.monotonic()

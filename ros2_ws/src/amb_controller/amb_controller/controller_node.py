@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -33,6 +33,7 @@ from std_srvs.srv import SetBool
 from amb_model.lockstep import SampleGate, stamp_ns
 from amb_model.machine import Machine
 from amb_model.node_main import run_node
+from amb_model.node_parameters import Limit, declare, refusal
 from amb_model.twin import controller_settings, runaway_bounds
 
 from .channel import ControllerBank, watchdog_expired
@@ -52,6 +53,16 @@ PARAMETERS = {
     "allow_unstable": (False, "run a law whose sampled loop at dt is unstable"),
 }
 LIVE = {"gain_scale", "enabled", "watchdog_timeout", "status_period"}
+# ranges and read-only flags (amb_model.node_parameters): the machine and dt are fixed for
+# the node's life (dt must stay equal to the model's); a gain_scale above 10 is a typo
+LIMITS = {
+    "machine": Limit(read_only=True),
+    "dt": Limit(0.0, 0.1, read_only=True),  # 0: the machine file's twin.dt
+    "method": Limit(choices=METHODS),
+    "gain_scale": Limit(0.0, 10.0),
+    "watchdog_timeout": Limit(1e-3, 60.0),
+    "status_period": Limit(0.01, 60.0),
+}
 
 
 def _positive(p: dict, key: str) -> float:
@@ -62,6 +73,9 @@ def _positive(p: dict, key: str) -> float:
 
 
 def check_live(p: dict) -> None:
+    reason = refusal(p, PARAMETERS, LIMITS)
+    if reason:
+        raise ValueError(reason)
     g = p["gain_scale"]
     if isinstance(g, bool) or not isinstance(g, (int, float)) or not (math.isfinite(g) and g >= 0):
         raise ValueError(f"gain_scale: must be a finite number >= 0, got {g!r}")
@@ -116,16 +130,15 @@ def build_bank(p: dict) -> tuple[ControllerBank, Machine, object]:
 class ControllerNode(Node):
     def __init__(self) -> None:
         super().__init__("amb_controller")
-        for name, (default, text) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=text, dynamic_typing=True))
-        p = {name: self.get_parameter(name).value for name in PARAMETERS}
+        p, problems = declare(self, PARAMETERS, LIMITS)
         self.p = p
         self.bank: ControllerBank | None = None
         self.error = ""
         self._last_sample: float | None = None
         self._tripped = False
         try:
+            if problems:
+                raise ValueError(problems[0])
             self._install(p, *build_bank(p))
         except ValueError as exc:
             self.error = str(exc)
@@ -140,10 +153,18 @@ class ControllerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
     def _period(self) -> float:
+        """Timer period [s]: status at status_period, the watchdog checked at half its
+        timeout."""
         try:
             return float(min(self.p["status_period"], self.p["watchdog_timeout"] / 2))
         except TypeError:
             return 0.1
+
+    def _retime(self) -> None:
+        """Apply a changed status_period / watchdog_timeout to the timer."""
+        if self._timer.timer_period_ns != round(self._period() * 1e9):
+            self.destroy_timer(self._timer)
+            self._timer = self.create_timer(self._period(), self._on_timer)
 
     def _install(self, p: dict, bank: ControllerBank, machine: Machine, verdict) -> None:
         self.p, self.bank, self.error = dict(p), bank, ""
@@ -176,6 +197,9 @@ class ControllerNode(Node):
             if prm.name in PARAMETERS:
                 new[prm.name] = prm.value
         try:
+            reason = refusal(new, PARAMETERS, LIMITS, params)
+            if reason:
+                raise ValueError(reason)
             if self.bank is not None and all(prm.name in LIVE for prm in params):
                 check_live(new)
                 self.bank.gain_scale = float(new["gain_scale"])
@@ -186,6 +210,7 @@ class ControllerNode(Node):
         except ValueError as exc:
             self.get_logger().warn(f"parameters refused: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
+        self._retime()  # every accepted change is applied: the timer too
         return SetParametersResult(successful=True)
 
     def _on_sample(self, msg: JointState) -> None:
@@ -307,7 +332,10 @@ class ControllerNode(Node):
                 ("saturated_samples", self._saturated_total),
                 *((f"peak_{n}_m", float(r)) for n, r in zip(self._bearings, self._peak,
                                                              strict=True)),
-                ("loop", self._verdict))]
+                ("loop", self._verdict),
+                # the periods the timer runs at (an accepted change is applied), [s]
+                ("status_period", self.p["status_period"]),
+                ("timer_period", self._timer.timer_period_ns * 1e-9))]
             self._peak[:] = 0.0
             self._saturated = 0
         st.level = bytes([st.level])  # the message field is a byte

@@ -32,7 +32,7 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -43,6 +43,7 @@ from std_srvs.srv import Trigger
 from .lockstep import POLICIES, ModelProtocol, stamp_ns
 from .machine import Machine
 from .node_main import run_node
+from .node_parameters import Limit, declare, refusal
 from .twin import ACTUATOR_LAWS, Twin
 
 MODES = ("lockstep", "realtime")
@@ -73,6 +74,32 @@ PARAMETERS = {
     "status_period": (0.1, "wall period of /diagnostics and /amb/speed [s]"),
 }
 LIVE = {"speed"}  # changed without rebuilding the twin
+
+SPEED_MAX = 1e5  # rad/s (955 000 rpm: above the fastest AMB spindles, ~500 000 rpm)
+# ranges and read-only flags, shown in each descriptor and checked on every set
+# (amb_model.node_parameters); machine, mode and dt are fixed for the node's life (the
+# controller's dt must stay equal to the model's)
+LIMITS = {
+    "machine": Limit(read_only=True),
+    "mode": Limit(choices=MODES, read_only=True),
+    "dt": Limit(0.0, 0.1, read_only=True),  # 0: the machine file's twin.dt
+    "initial_offset": Limit(-0.1, 0.1, length=2),
+    "speed": Limit(-SPEED_MAX, SPEED_MAX),
+    "initial_speed": Limit(-SPEED_MAX, SPEED_MAX),
+    "acceleration": Limit(0.0, 1e6),
+    "speed_resolution": Limit(1e-3, 1e4),
+    "actuator_law": Limit(choices=ACTUATOR_LAWS),
+    "input_delay_steps": Limit(0, 1000, integer=True),
+    "sensor_noise": Limit(0.0, 1e-3),
+    "noise_seed": Limit(0, 2**31 - 1, integer=True),
+    "current_timeout": Limit(1e-3, 3600.0),
+    "on_missing_current": Limit(choices=POLICIES),
+    "recorders": Limit(0, 16, integer=True),
+    "recorder_window": Limit(1, 5000, integer=True),  # below the sensors writer depth
+    "min_subscribers": Limit(0, 100, integer=True),
+    "max_steps": Limit(0, 10**12, integer=True),
+    "status_period": Limit(0.01, 60.0),
+}
 
 
 def _stamp(ns: int, out: Time) -> Time:
@@ -108,6 +135,9 @@ def startup_verdict(machine: Machine, dt: float, delay_steps: int, speeds: list[
 
 def build_twin(p: dict) -> tuple[Machine, Twin]:
     """Validate the parameters and build the twin; ValueError names the bad parameter."""
+    reason = refusal(p, PARAMETERS, LIMITS)
+    if reason:
+        raise ValueError(reason)
     if p["mode"] not in MODES:
         raise ValueError(f"mode: expected one of {MODES}, got {p['mode']!r}")
     if p["actuator_law"] not in ACTUATOR_LAWS:
@@ -157,10 +187,7 @@ def build_twin(p: dict) -> tuple[Machine, Twin]:
 class ModelNode(Node):
     def __init__(self) -> None:
         super().__init__("amb_model")
-        for name, (default, text) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=text, dynamic_typing=True))
-        self.p = {name: self.get_parameter(name).value for name in PARAMETERS}
+        self.p, problems = declare(self, PARAMETERS, LIMITS)
         self.twin: Twin | None = None
         self.proto: ModelProtocol | None = None
         self.error = ""
@@ -181,7 +208,12 @@ class ModelNode(Node):
         self._timer = None
         self._speed_rejected = 0
         self._t_status = time.monotonic()
-        self._configure(self.p)
+        if problems:
+            self.twin, self.error = None, problems[0]
+            self.get_logger().error(f"refused: {problems[0]}; idle until a valid "
+                                    "configuration is set")
+        else:
+            self._configure(self.p)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
     # ------------------------------------------------------------------ configuration
@@ -235,6 +267,10 @@ class ModelNode(Node):
         for prm in params:
             if prm.name in PARAMETERS:
                 new[prm.name] = prm.value
+        reason = refusal(new, PARAMETERS, LIMITS, params)
+        if reason:
+            self.get_logger().warn(f"parameters refused: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
         if all(prm.name in LIVE for prm in params) and self.twin is not None:
             try:
                 self.twin.set_target_speed(new["speed"])
@@ -262,10 +298,13 @@ class ModelNode(Node):
             self.proto.on_ack(msg.frame_id, stamp_ns(msg.stamp.sec, msg.stamp.nanosec))
 
     def _on_speed_command(self, msg: Float64) -> None:
-        if self.twin is not None and math.isfinite(msg.data):
+        if self.twin is not None and math.isfinite(msg.data) and abs(msg.data) <= SPEED_MAX:
             self.twin.set_target_speed(msg.data)
         else:
             self._speed_rejected += 1
+            self.get_logger().warn(f"speed command refused: {msg.data!r} rad/s (finite, within "
+                                   f"+-{SPEED_MAX:g}, once configured)",
+                                   throttle_duration_sec=5.0)
 
     def _on_reset(self, request, response):
         if self.twin is None:
