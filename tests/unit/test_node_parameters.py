@@ -8,12 +8,13 @@ import pytest
 from rcl_interfaces.msg import ParameterDescriptor
 
 from amb_analysis import analysis_node, orbit_viewer
+from amb_bringup import bag_recorder
 from amb_controller import controller_node
 from amb_model import model_node
 from amb_model.node_parameters import Limit, check_value, refusal
 
 NODES = {"model": model_node, "controller": controller_node, "analysis": analysis_node,
-         "orbit_viewer": orbit_viewer}
+         "orbit_viewer": orbit_viewer, "bag_recorder": bag_recorder}
 
 
 @pytest.mark.parametrize("name", NODES)

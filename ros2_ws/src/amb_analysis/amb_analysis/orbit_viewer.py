@@ -68,6 +68,13 @@ LIMITS = {
     "web_port": Limit(1024, 65535, integer=True, read_only=True),
     "grpc_port": Limit(1024, 65535, integer=True, read_only=True),
     "capacity": Limit(1, 10_000_000, integer=True, read_only=True),
+    "recorder_name": Limit(read_only=True),
+    "summary_path": Limit(read_only=True),
+    "machine": Limit(read_only=True),
+    "batch_time": Limit(1e-3, 60.0, read_only=True),
+    "max_delay": Limit(0.1, 600.0, read_only=True),
+    "orbit_rotations": Limit(0.1, 1000.0, read_only=True),
+    "orbit_range_um": Limit(1e-3, 1e6, read_only=True),
 }
 
 

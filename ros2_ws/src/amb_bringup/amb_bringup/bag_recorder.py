@@ -21,7 +21,6 @@ import time
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -30,6 +29,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Header
 
 from amb_analysis.recorder_ack import SENSOR_QOS, RecorderAck
+from amb_model.node_parameters import Limit, declare
 
 from .bag_file import TOPICS, BagFile, header_stamp_ns
 
@@ -41,6 +41,8 @@ PARAMETERS = {
 MESSAGE_CLASSES = {"sensor_msgs/msg/JointState": JointState, "std_msgs/msg/Float64": Float64,
                    "diagnostic_msgs/msg/DiagnosticArray": DiagnosticArray,
                    "rosgraph_msgs/msg/Clock": Clock, "std_msgs/msg/Header": Header}
+# every parameter shapes what is built at start: read-only (amb_model.node_parameters)
+LIMITS = {name: Limit(read_only=True) for name in PARAMETERS}
 DRAIN_QUIET = 0.3  # s without a message before the bag is closed on a stop
 DRAIN_MAX = 5.0  # s at most spent draining
 
@@ -48,9 +50,10 @@ DRAIN_MAX = 5.0  # s at most spent draining
 class BagRecorder(Node):
     def __init__(self) -> None:
         super().__init__("amb_bag_recorder")
-        for name, (default, text) in PARAMETERS.items():
-            self.declare_parameter(name, default, ParameterDescriptor(description=text))
-        p = {n: self.get_parameter(n).value for n in PARAMETERS}
+        p, problems = declare(self, PARAMETERS, LIMITS)
+        if problems:  # nothing to fall back on: say why and stop (exit status 1)
+            self.get_logger().error(f"refused: {problems[0]}")
+            raise SystemExit(1)
         self.bag = BagFile(p["output"])
         self.recorder = RecorderAck(self, str(p["recorder_name"]), str(p["summary_path"]))
         self.t_last = time.monotonic()
