@@ -63,7 +63,8 @@ def test_analysis_services_write_under_output_dir_and_answer_a_json_summary(tmp_
     out = tmp_path / "results"
     node = rh.NodeProcess("amb_analysis.analysis_node",
                           {"machine": str(rh.MACHINE), "output_dir": str(out), "n_speeds": 5,
-                           "speed_max_rpm": 10000.0, "n_gains": 5, "n_frequencies": 50},
+                           "speed_max_rpm": 10000.0, "n_gains": 5, "n_frequencies": 50,
+                           "operating_range_rpm": [7000.0, 12000.0]},
                           tmp_path, env)
     probe = rh.Probe(dom)
     try:
@@ -72,6 +73,9 @@ def test_analysis_services_write_under_output_dir_and_answer_a_json_summary(tmp_
             r = probe.call(Trigger, f"/amb_analysis/compute_{name}", Trigger.Request(), 120)
             assert r.success, r.message
             doc = json.loads(r.message)
+            if name == "report":  # the rig passes its design audit on 7000-12000 rpm
+                assert doc["summary"]["stable"] is True
+                assert set(doc["summary"]["verdicts"].values()) == {"PASS"}, doc
             assert doc["files"] and all(str(out) in f for f in doc["files"])
             assert all((out / f.split("/")[-1]).exists() for f in doc["files"])
             # the library's file names, the same as the command line's

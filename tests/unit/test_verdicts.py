@@ -245,3 +245,14 @@ def test_every_cli_command_prints_plausibility_warnings_on_stderr(tmp_path):
     proc = _cli(tmp_path, "static", bad, "--out", tmp_path / "o")
     assert proc.returncode == 0, proc.stderr
     assert "warning:" in proc.stderr and "clearance 0.25 m is above 10 mm" in proc.stderr
+
+
+def test_round_off_of_undamped_modes_is_marginal_not_unstable():
+    from amb_analysis.stability import growing
+
+    # an undamped bending mode of an unreduced model: Re s ~ +5e-8 at |s| = 7.8e6 1/s
+    assert not growing(4.8e-8 + 7.8e6j)
+    assert not growing(-1.0 + 100j)
+    # the paper motor's instability: growth 0.098 1/s at |s| = 2 pi 1811 Hz
+    assert growing(0.098 + 2j * np.pi * 1811)
+    assert growing(1e-6 + 0j)  # a slowly growing real pole

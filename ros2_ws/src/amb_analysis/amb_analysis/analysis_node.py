@@ -4,8 +4,8 @@ Settings are node parameters (speeds in rpm at this edge); results are written u
 ``output_dir`` only (CSV, JSON, PNG, .rrd) and the response message is a short JSON
 summary naming the files. Services: ``~/compute_campbell``, ``~/compute_unbalance_response``,
 ``~/compute_static_response``, ``~/compute_root_locus``, ``~/compute_eigen_loci``,
-``~/compute_sensitivity``, ``~/compute_report`` (the HTML design audit; the operating range
-from ``speed_min_rpm``/``speed_max_rpm``). File names are the library's
+``~/compute_sensitivity``, ``~/compute_report`` (the HTML design audit; the API 617 part
+needs ``operating_range_rpm``). File names are the library's
 (:func:`amb_analysis.outputs.file_stem`), the same as the command line's. A failure
 answers ``success=False`` with the reason.
 """
@@ -42,6 +42,8 @@ PARAMETERS = {
     "bearing": ("", "sensitivity: bearing name, empty = every bearing"),
     "frequency_max_hz": (3000.0, "sensitivity: highest frequency [Hz]"),
     "n_frequencies": (400, "sensitivity: frequency points"),
+    "operating_range_rpm": ([0.0, 0.0], "report: operating speed range [n_min, n_mcs] in rpm "
+                            "for the API 617 audit; [0, 0] = not assessed"),
 }
 
 
@@ -93,8 +95,11 @@ class AnalysisNode(Node):
     def _report(self, p):
         from amb_analysis.report import design_report, write_report
 
-        rng = (max(float(p["speed_min_rpm"]), 1.0), float(p["speed_max_rpm"]))
-        rep = design_report(p["m"], rng)
+        n_min, n_mcs = (float(v) for v in p["operating_range_rpm"])
+        if (n_min, n_mcs) != (0.0, 0.0) and not 0 < n_min <= n_mcs:
+            raise ValueError(f"operating_range_rpm: need 0 < n_min <= n_mcs, got "
+                             f"[{n_min:g}, {n_mcs:g}]")
+        rep = design_report(p["m"], (n_min, n_mcs) if n_mcs > 0 else None)
         return [str(f) for f in write_report(rep, p["out"])], {
             "stable": rep.stable, "verdicts": {c: v for c, v, _ in rep.verdicts}}
 

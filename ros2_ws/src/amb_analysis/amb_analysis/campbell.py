@@ -12,6 +12,7 @@ from amb_model.machine import Machine
 
 from . import arguments, export
 from .closed_loop import closed_loop, with_gain
+from .stability import growing
 from .tracking import kind_at, mode_kinds, mode_order, track_modes
 from .units import RPM_PER_RAD_S
 
@@ -58,8 +59,9 @@ class Campbell:
 
     @property
     def stable(self) -> np.ndarray:
-        """Per speed: every decay rate positive."""
-        return np.all(self.decay > 0, axis=1)
+        """Per speed: no eigenvalue grows (decay >= 0 up to round-off,
+        :func:`amb_analysis.stability.growing`)."""
+        return ~np.any(growing(self.eigenvalues), axis=1)
 
     @property
     def least_decay(self) -> np.ndarray:
@@ -73,8 +75,8 @@ class Campbell:
 
     @property
     def unstable_modes(self) -> list[int]:
-        """Modes (columns) with decay <= 0 at some speed of the sweep."""
-        return [int(j) for j in np.flatnonzero(np.any(self.decay <= 0, axis=0))]
+        """Modes (columns) that grow at some speed of the sweep."""
+        return [int(j) for j in np.flatnonzero(np.any(growing(self.eigenvalues), axis=0))]
 
     def kind_at(self, i: int, j: int) -> str:
         """Kind of mode ``j`` at ``speeds[i]``: "real ..." where it does not oscillate."""
@@ -231,14 +233,17 @@ class RootLocus:
 
     @property
     def stable(self) -> np.ndarray:
-        """Per gain factor: every eigenvalue has Re s < 0."""
-        return self.max_real < 0
+        """Per gain factor: no eigenvalue grows (:func:`amb_analysis.stability.growing`)."""
+        return ~np.any(growing(self.eigenvalues), axis=1)
 
     @property
     def stable_at_unity(self) -> bool | None:
         """The nominal loop (gain 1) stable? ``None`` when 1 is outside the gain range."""
         if not self.gains[0] <= 1.0 <= self.gains[-1]:
             return None
+        i = int(np.argmin(np.abs(self.gains - 1.0)))
+        if np.isclose(self.gains[i], 1.0, rtol=1e-9):
+            return bool(self.stable[i])
         return bool(np.interp(1.0, self.gains, self.max_real) < 0)
 
     def stability_limits(self) -> np.ndarray:

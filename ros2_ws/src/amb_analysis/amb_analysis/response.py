@@ -18,10 +18,10 @@ from .stability import loop_stability
 from .units import RPM_PER_RAD_S
 
 
-def _stable(least_damped) -> np.ndarray:
-    if least_damped is None:
+def _stable(flags) -> np.ndarray:
+    if flags is None:
         raise ValueError("this result was built without its loop's stability")
-    return -np.real(least_damped) > 0
+    return np.asarray(flags, dtype=bool)
 
 
 @dataclass(frozen=True)
@@ -42,11 +42,13 @@ class UnbalanceResponse:
     machine_name: str = "machine"
     least_damped: np.ndarray = field(default=None, repr=False)  # complex s per speed [1/s]
     clearances: tuple[float | None, ...] = ()  # m, auxiliary-bearing clearance per bearing
+    loop_stable: np.ndarray = field(default=None, repr=False)  # bool per speed
 
     @property
     def stable(self) -> np.ndarray:
-        """Per speed: the closed loop is stable (every Re s < 0)."""
-        return _stable(self.least_damped)
+        """Per speed: the closed loop is stable (no eigenvalue grows,
+        :func:`amb_analysis.stability.growing`)."""
+        return _stable(self.loop_stable)
 
     @property
     def least_decay(self) -> np.ndarray:
@@ -119,12 +121,13 @@ class StaticResponse:
     bearings: tuple[str, ...]
     machine_name: str = "machine"
     least_damped: complex | None = None  # s [1/s] of the loop's least-damped eigenvalue
+    loop_stable: bool | None = None
 
     @property
     def stable(self) -> bool:
         """The closed loop is stable at this speed (a static deflection of an unstable
         loop is the formal equilibrium, never reached)."""
-        return bool(_stable(self.least_damped))
+        return bool(_stable(self.loop_stable))
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -202,6 +205,7 @@ def unbalance_response(machine: Machine, speeds, nodes=None, progress=None) -> U
         machine_name=machine.name,
         least_damped=stability.least_damped,
         clearances=tuple(b.clearance for b in machine.magnetic_bearings),
+        loop_stable=stability.stable,
     )
 
 
@@ -211,6 +215,7 @@ def static_response(machine: Machine, speed: float = 0.0) -> StaticResponse:
     speed = arguments.value("speed", speed)
     loop = closed_loop(machine)
     f = loop.static_force(machine)
+    stability = loop_stability(loop, [speed])
     try:
         zeta = la.solve(-loop.A(speed), loop.B_force @ f)
     except la.LinAlgError as exc:
@@ -224,5 +229,6 @@ def static_response(machine: Machine, speed: float = 0.0) -> StaticResponse:
         current=loop.C_current @ zeta,
         bearings=tuple(b.name for b in loop.loops),
         machine_name=machine.name,
-        least_damped=complex(loop_stability(loop, [speed]).least_damped[0]),
+        least_damped=complex(stability.least_damped[0]),
+        loop_stable=bool(stability.stable[0]),
     )

@@ -46,13 +46,15 @@ class Sensitivity:
     zone: str
     machine_name: str = "machine"
     least_damped: complex | None = field(default=None)  # s [1/s] of the least-damped mode
+    loop_stable: bool | None = None
 
     @property
     def stable(self) -> bool:
-        """The closed loop at this speed is stable (every Re s < 0)."""
-        if self.least_damped is None:
+        """The closed loop at this speed is stable (no eigenvalue grows,
+        :func:`amb_analysis.stability.growing`)."""
+        if self.loop_stable is None:
             raise ValueError("this result was built without its loop's stability")
-        return bool(-self.least_damped.real > 0)
+        return bool(self.loop_stable)
 
     @property
     def least_decay(self) -> float:
@@ -139,6 +141,8 @@ def sensitivity(
                                   method="bounded", options={"xatol": 1e-9 * f[i]})
             if -res.fun > peak:
                 peak, peak_f = float(-res.fun), float(res.x)
-    least = complex(loop_stability(loop, [speed]).least_damped[0])
+    stability = loop_stability(loop, [speed])
+    stable = bool(stability.stable[0])
     return Sensitivity(bearing, axis, float(speed), f, S, peak, peak_f,
-                       iso_zone(peak, stable=-least.real > 0), machine.name, least)
+                       iso_zone(peak, stable=stable), machine.name,
+                       complex(stability.least_damped[0]), stable)

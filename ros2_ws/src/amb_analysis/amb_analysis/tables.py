@@ -47,9 +47,11 @@ def stability_verdict(result) -> str:
     decay = result.decay
     if np.all(result.stable):
         i, j = np.unravel_index(np.argmin(decay), decay.shape)
+        marginal = (" - undamped modes, decay 0 up to round-off: marginal"
+                    if decay[i, j] <= 0 else "")
         return (f"STABLE over {span}: least decay {decay[i, j]:.3g} 1/s "
                 f"(mode {j}, {result.kind_at(i, j)}, {abs(result.whirl_hz[i, j]):.0f} Hz "
-                f"at {rpm[i]:.0f} rpm)")
+                f"at {rpm[i]:.0f} rpm{marginal})")
     i = int(np.flatnonzero(~result.stable)[0])
     j = int(np.argmin(decay[i]))
     worst = np.unravel_index(np.argmin(decay), decay.shape)
