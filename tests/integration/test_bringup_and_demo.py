@@ -122,9 +122,9 @@ def test_twin_demo_runs_end_to_end_and_writes_the_recording_and_the_analyses(tmp
     assert len([p for p in rows if p.startswith("/displacement/")]) == 4, rows
 
     for name in ANALYSES:
-        stem = name if name != "sensitivity" else "sensitivity_A"
+        stem = name if name != "sensitivity" else "sensitivity_A_x"  # outputs.file_stem
         doc = json.loads((out / "analysis" / f"{stem}.json").read_text())
         assert doc, name
-    assert (out / "analysis" / "sensitivity_B.json").exists()
+    assert (out / "analysis" / "sensitivity_B_x.json").exists()
     logs = {p.name for p in (out / "logs").iterdir()}
     assert logs == {f"{n}.log" for n in ("model", "controller", "viewer", "analysis")}
