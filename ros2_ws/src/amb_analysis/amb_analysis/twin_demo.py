@@ -125,8 +125,8 @@ def make_plan(path: Path, steps: int) -> Plan:
     highest = max(at_rest.whirl[0, j] for j in rigid)  # rad/s
     # the forward whirl of a rigid mode stiffens with speed: sweep well past it
     result = campbell(machine, np.linspace(0.0, 3.0 * highest, 151))
-    crit = [float(s) for s, j in zip(result.critical_speeds, result.critical_speed_modes,
-                                     strict=True) if j in rigid]
+    # every 1x crossing of a rigid mode, the well-damped ones too (they set the run-up)
+    crit = [r["speed"] for r in result.crossings() if r["mode"] in rigid]
     if not crit:
         raise MachineError(f"{machine.name}: the rigid-body modes cross no 1x line up to "
                            f"{3 * highest / RPM:.0f} rpm")
