@@ -47,13 +47,15 @@ class Sensitivity:
     zone: str
     machine_name: str = "machine"
     least_damped: complex | None = field(default=None)  # s [1/s] of the least-damped mode
+    loop_stable: bool | None = None
 
     @property
     def stable(self) -> bool:
-        """The closed loop at this speed is stable (every Re s < 0)."""
-        if self.least_damped is None:
+        """The closed loop at this speed is stable (no eigenvalue grows,
+        :func:`amb_analysis.stability.growing`)."""
+        if self.loop_stable is None:
             raise ValueError("this result was built without its loop's stability")
-        return bool(-self.least_damped.real > 0)
+        return bool(self.loop_stable)
 
     @property
     def least_decay(self) -> float:
@@ -141,11 +143,13 @@ def sensitivity(
             raise MachineError(f"sensitivity: the loop is singular at {freq:.6g} Hz (an "
                                "undamped closed-loop mode on the axis)") from None
 
-    least = complex(loop_stability(loop, [speed]).least_damped[0])
+    stability = loop_stability(loop, [speed])
+    stable = bool(stability.stable[0])
 
     def result(S: np.ndarray, peak: float, peak_f: float) -> Sensitivity:
         return Sensitivity(bearing, axis, float(speed), f, S, peak, peak_f,
-                           iso_zone(peak, stable=-least.real > 0), machine.name, least)
+                           iso_zone(peak, stable=stable), machine.name,
+                           complex(stability.least_damped[0]), stable)
 
     if method != "direct":
         with sweep_warnings("sensitivity"):

@@ -8,8 +8,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from amb_analysis.__main__ import critical_speed_lines, mode_table, stability_verdict
 from amb_analysis.run_plan import RPM, Plan
+from amb_analysis.tables import critical_speed_lines, mode_table, stability_verdict
 
 from .demo_client import ANALYSES, Peak
 
