@@ -63,6 +63,8 @@ def test_batched_campbell_equals_the_per_speed_loop(path, workers, monkeypatch):
     got = aa.campbell(m, speeds, workers=workers)
     eig, share = reference_track(loop.A0, loop.A1, speeds, loop.controller_states,
                                  loop.plant.n_modes, loop.scaling)
+    order = tracking.mode_order(eig[0])  # the Campbell numbers its modes at the first speed
+    eig, share = eig[:, order], share[:, order]
     scale = np.maximum(np.abs(eig), 1.0)
     assert np.max(np.abs(got.eigenvalues - eig) / scale) < 1e-9
     np.testing.assert_allclose(got.controller_share, share, atol=1e-9)

@@ -28,9 +28,9 @@ REFUSED = [
     ("E = 1.5 Pa", lambda d: d["materials"]["steel"].update(E=1.5), "materials.steel.E",
      "must be >= 1e+06"),
     ("E = 1e20 Pa", lambda d: d["materials"]["steel"].update(E=1e20), "materials.steel.E",
-     "must be <= 1e+13"),
-    ("density of 1e-3", lambda d: d["materials"]["steel"].update(rho=1e-3),
-     "materials.steel.rho", "must be >= 1"),
+     "must be <= 1e+18"),
+    ("density of 1e-6", lambda d: d["materials"]["steel"].update(rho=1e-6),
+     "materials.steel.rho", "must be >= 0.0001"),
     ("nu = -0.99999", lambda d: d["materials"]["steel"].update(nu=-0.99999), "materials.steel",
      "outside the physical range"),
     ("a disk of 1e9 kg", lambda d: d["rotor"]["masses"][0].update(m=1e9), "rotor.masses[0].m",
@@ -38,7 +38,7 @@ REFUSED = [
     ("a polar inertia of 1e12", lambda d: d["rotor"]["masses"][0].update(jp=1e12),
      "rotor.masses[0].jp", "must be <= 1e+06"),
     ("a spring of 1e20 N/m", lambda d: d["supports"][0].update(k=1e20), "supports[0].k",
-     "must be <= 1e+13"),
+     "must be <= 1e+16"),
     ("clearance at the air gap", bearing(0, clearance=5.0e-4),
      "magnetic_bearings[0]", "must be smaller than the magnetic air gap c = 0.0005 m"),
     ("clearance above the air gap", bearing(0, clearance=1e-3),
@@ -102,7 +102,7 @@ def test_sharing_an_actuator_node_needs_a_reason():
 def test_values_at_the_bounds_load():
     m = Machine.from_dict(edited(lambda d: (
         d["rotor"]["elements"][0].update(length=0.4, od=1e-4 * 1.0001, n=4),
-        d["materials"]["steel"].update(E=1e13 * 0.999, rho=1.0),
+        d["materials"]["steel"].update(E=1e18 * 0.999, rho=1e-4),
         d["magnetic_bearings"][0].update(clearance=4.99e-4),
         d["magnetic_bearings"][1].update(clearance=1e-6))))
     assert m.bearing("A").clearance == 4.99e-4 and m.bearing("B").clearance == 1e-6

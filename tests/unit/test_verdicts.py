@@ -21,7 +21,7 @@ import pytest
 import amb_analysis as aa
 from amb_analysis import iso14839
 from amb_analysis.units import RPM
-from amb_model.machine import Machine
+from amb_model.machine import Machine, MachineError
 from amb_model.plausibility import plausibility_warnings
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -210,41 +210,44 @@ def test_a_clean_machine_file_has_no_plausibility_warning(rig):
         ROOT / "config" / "machines" / "five_axis_motor.yaml")) == []
 
 
-def test_mm_typed_for_m_is_warned_about(rig):
+def test_mm_typed_for_m_is_refused_or_warned_about(rig):
+    """A rig in mm is refused by the schema's bounds (an od of 40 m); a rotor scaled into
+    the bounds but longer than 50 m loads with a warning that names the likely typo."""
     data = rig.model_dump()
     for e in data["rotor"]["elements"]:
         e["length"] *= 1000.0
         e["od"] *= 1000.0
         e["id"] *= 1000.0
-    warnings = plausibility_warnings(Machine.from_dict(data))
-    assert any("rotor length" in w and "in mm" in w for w in warnings), warnings
-    assert any("diameter" in w for w in warnings), warnings
+    with pytest.raises(MachineError, match=r"rotor.elements\[0\].od: must be <= 10"):
+        Machine.from_dict(data)
     data = rig.model_dump()
     for e in data["rotor"]["elements"]:
-        e["length"] *= 1000.0  # lengths in mm, diameters in m
+        e["length"] *= 150.0  # lengths far too long, diameters in m
     warnings = plausibility_warnings(Machine.from_dict(data))
-    assert any("rotor length" in w for w in warnings), warnings
+    assert any("rotor length" in w and "in mm" in w for w in warnings), warnings
 
 
-def test_light_rotor_large_clearance_and_shared_node_are_warned_about(rig):
+def test_light_rotor_and_shared_node_are_warned_about_and_a_wide_clearance_refused(rig):
     data = rig.model_dump()
     data["materials"]["steel"]["rho"] = 7.81  # g/cm^3
     data["rotor"]["masses"] = []
-    data["magnetic_bearings"][0]["clearance"] = 0.25  # mm typed as m
     data["magnetic_bearings"][1]["actuator_node"] = data["magnetic_bearings"][0]["actuator_node"]
+    data["magnetic_bearings"][1]["shares_actuator_node"] = "a test of the warning"
     text = "\n".join(plausibility_warnings(Machine.from_dict(data)))
     assert "below 10 g" in text
-    assert "magnetic_bearings[0].clearance" in text
     assert "2 magnetic bearings act on node" in text
     assert "rho" in text
+    data["magnetic_bearings"][0]["clearance"] = 0.01  # 10 mm: mm typed as m, wider than the gap
+    with pytest.raises(MachineError, match="smaller than the magnetic air gap"):
+        Machine.from_dict(data)
 
 
 def test_every_cli_command_prints_plausibility_warnings_on_stderr(tmp_path):
-    bad = tmp_path / "mm.yaml"
-    bad.write_text(RIG.read_text().replace("clearance: 2.5e-4", "clearance: 0.25"))
+    bad = tmp_path / "light.yaml"
+    bad.write_text(RIG.read_text().replace("rho: 7810", "rho: 7.81"))
     proc = _cli(tmp_path, "static", bad, "--out", tmp_path / "o")
     assert proc.returncode == 0, proc.stderr
-    assert "warning:" in proc.stderr and "clearance 0.25 m is above 10 mm" in proc.stderr
+    assert "warning:" in proc.stderr and "rho" in proc.stderr, proc.stderr
 
 
 def test_round_off_of_undamped_modes_is_marginal_not_unstable():

@@ -213,8 +213,10 @@ def test_closed_loop_rigid_rotor_shapes_are_translation_and_tilt(rigid):
 def test_critical_speed_shapes_whirl_at_the_spin_speed():
     rig = Machine.from_yaml(aa.__file__.rsplit("/ros2_ws/", 1)[0]
                             + "/config/machines/rig_two_bearing.yaml")
-    ms = critical_mode_shapes(rig, np.linspace(0, 20000, 41) * np.pi / 30)
-    assert ms.shapes.shape[0] >= 2
+    speeds = np.linspace(0, 20000, 41) * np.pi / 30
+    ms = critical_mode_shapes(rig, speeds)
+    # one shape per critical speed: the lightly damped crossings (zeta < 0.2, API 684)
+    assert ms.shapes.shape[0] == len(aa.campbell(rig, speeds).critical_speeds) >= 1
     np.testing.assert_allclose(ms.eigenvalues.imag, ms.speeds, rtol=1e-2)
     assert np.allclose(np.abs(ms.shapes).max(axis=1), 1.0)
 

@@ -67,6 +67,7 @@ LIMITS = {
     "n_modes": Limit(0, 100_000, integer=True),
     "frequency_max_hz": Limit(1.0, 1e6),
     "n_frequencies": Limit(2, 100_000, integer=True),
+    "operating_range_rpm": Limit(0.0, RPM_MAX, length=2),
 }
 
 

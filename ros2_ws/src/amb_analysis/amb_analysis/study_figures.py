@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .sensitivity import ZONE_LIMITS
+from .iso14839 import SENSITIVITY_ZONES as ZONE_LIMITS
 
 
 def _metric(study, metric: str | None) -> str:

@@ -47,12 +47,15 @@ class _Section(BaseModel):
 LENGTH = (1e-4, 100.0)  # m, a shaft section: 0.1 mm .. 100 m
 DIAMETER = (1e-4, 10.0)  # m, od: 0.1 mm .. 10 m
 MIN_WALL = 1e-5  # m, (od - id) / 2: thinner is not a tube
-MODULUS = (1e6, 1e13)  # Pa, E and G: soft polymers .. diamond (1.2e12) with margin
+MODULUS = (1e6, 1e18)  # Pa, E and G: soft polymers .. 1e6 x diamond (an ideally rigid
+#                        section, as validation models use one)
 POISSON = (-0.9, 0.499)  # nu: auxetic foams .. rubber; nu -> -1 sends G to infinity
-DENSITY = (1.0, 1e5)  # kg/m^3: aerogel .. osmium (22 600) with margin
+DENSITY = (1e-4, 1e5)  # kg/m^3: aerogel (1) and a massless-shaft idealisation .. osmium
+#                        (22 600) with margin
 MASS_MAX = 1e6  # kg, a lumped mass (a large turbogenerator rotor is ~300 t)
 INERTIA_MAX = 1e6  # kg m^2
-STIFFNESS_MAX = 1e13  # N/m, a spring (a steel contact is ~1e9..1e10)
+STIFFNESS_MAX = 1e16  # N/m, a spring (a steel contact is ~1e9..1e10; 1e14 and more pin a
+#                      node, the usual idealisation of a pinned support)
 DAMPING_MAX = 1e9  # N s/m
 STATOR_MASS = (1e-3, MASS_MAX)  # kg
 CLEARANCE = (1e-6, 0.1)  # m, auxiliary bearing: 1 um .. 100 mm
