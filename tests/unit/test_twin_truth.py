@@ -146,7 +146,8 @@ def test_machine_file_twin_dt(rig):
     assert Machine.from_dict(d).twin.dt == 1e-4
     del d["twin"]
     assert Machine.from_dict(d).twin.dt is None
-    for bad, why in ((0.0, "twin.dt: must be >= 1e-07, got 0.0"), (-1e-4, "twin.dt: must be >= 1e-07"),
+    for bad, why in ((0.0, "twin.dt: must be >= 1e-07, got 0.0"),
+                     (-1e-4, "twin.dt: must be >= 1e-07"),
                      (math.inf, "twin.dt"), ("fast", "twin.dt")):
         with pytest.raises(MachineError, match=why):
             Machine.from_dict({**d, "twin": {"dt": bad}})
