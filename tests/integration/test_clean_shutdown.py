@@ -76,7 +76,7 @@ def test_every_node_exits_0_on_sigint_every_time(tmp_path, kind):
                 except subprocess.TimeoutExpired:
                     p.proc.kill()
                     p.proc.wait()
-                p._log.close()
+                p._node.close_log()
                 codes.append((p.name, p.proc.returncode))
                 if p.proc.returncode != 0:
                     failures.append(f"{p.name} exit {p.proc.returncode}:\n"

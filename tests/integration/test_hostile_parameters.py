@@ -31,7 +31,7 @@ def test_running_nodes_refuse_hostile_values_and_apply_accepted_ones(tmp_path):
             return None
 
         probe.spin_until(lambda: status("amb_controller") is not None
-                         and status("amb_model: currents") is not None, 60,
+                         and status("amb_model: twin") is not None, 60,
                          "both nodes reporting", watch=(model, ctrl))
 
         # (rclpy's own range check answers first when the type matches the descriptor;
@@ -70,8 +70,8 @@ def test_running_nodes_refuse_hostile_values_and_apply_accepted_ones(tmp_path):
             "status_period", 0)) == pytest.approx(0.05) for d in diags[n:]), 20,
             "the new status period in the controller's report", watch=(ctrl,))
         # and the loop still runs at the unchanged, accepted configuration
-        steps = int(status("amb_model: currents")["steps"])
-        probe.spin_until(lambda: int(status("amb_model: currents")["steps"]) > steps + 200, 30,
+        steps = int(status("amb_model: twin")["steps"])
+        probe.spin_until(lambda: int(status("amb_model: twin")["steps"]) > steps + 200, 30,
                          "lockstep going on", watch=(model, ctrl))
         assert status("amb_controller")["level"] == 0
     finally:

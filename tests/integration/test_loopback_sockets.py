@@ -64,8 +64,8 @@ def test_a_running_twin_binds_only_loopback_and_lockstep_works(tmp_path):
     try:
         def report():
             for d in reversed(diags):
-                if "amb_model: currents" in d:
-                    return d["amb_model: currents"]
+                if "amb_model: twin" in d:
+                    return d["amb_model: twin"]
             return None
 
         probe.spin_until(lambda: report() is not None and int(report()["steps"]) > 300, 120,
