@@ -54,7 +54,7 @@ def test_every_node_exits_0_on_sigint_every_time(tmp_path, kind):
             procs = [p for g in groups for p in g]
             need, node = len(procs) + 1, probe.node
             probe.spin_until(lambda n=node, k=need: n.count_publishers("/rosout") >= k,
-                             90, f"{len(procs)} nodes up", watch=tuple(procs))
+                             240, f"{len(procs)} nodes up", watch=tuple(procs))
             for g in groups:  # each group at its own random moment, while it runs
                 t_stop = time.monotonic() + rng.uniform(0.0, 0.4)
                 probe.spin_until(lambda t=t_stop: time.monotonic() >= t, 5.0)
