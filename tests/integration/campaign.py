@@ -19,11 +19,18 @@ ERROR, WARN, OK = 2, 1, 0
 TIMEOUT_SCALE = float(os.environ.get("AMB_TEST_TIMEOUT_SCALE", "3"))
 TWIN = "amb_model: twin"
 CTRL = "amb_controller"
+AXIS_NAME = re.compile(r"^[A-Za-z0-9_]+\.[xy]$")  # "A.x": what a controller answers with
 NON_FINITE_WORD = re.compile(r"\b(nan|inf|infinity)\b", re.IGNORECASE)
 
 
 def ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _from_a_node(msg) -> bool:
+    """A vector a model or controller sent (named axes), not a test's injection (the probe
+    records its own publications too)."""
+    return bool(msg.name) and all(AXIS_NAME.match(n) for n in msg.name)
 
 
 class Bench:
@@ -39,10 +46,11 @@ class Bench:
         self.env = rh.ros_env(tmp_path, self.dom)
         self.probe = rh.Probe(self.dom)
         self.bad: list = []
-        self.sensors = self.probe.record(JointState, "/amb/sensors",
-                                         keep=lambda m: self._vector("sensors", m, m.position))
-        self.currents = self.probe.record(JointState, "/amb/currents",
-                                          keep=lambda m: self._vector("currents", m, m.effort))
+        self.sensors = self.probe.record(JointState, "/amb/sensors", keep=self._sample)
+        # (index in sensors, stamp [ns]) of each of the model's samples (axis names)
+        self.samples: list[tuple[int, int]] = []
+        self.currents = self.probe.record(JointState, "/amb/currents", keep=self._current)
+        self.answers: list[int] = []  # stamps [ns] of the controller's answers (axis names)
         self.speed = self.probe.record(Float64, "/amb/speed", keep=self._speed)
         self.diags = self.probe.record(DiagnosticArray, "/diagnostics", keep=self._diag)
         self.nodes: list[rh.NodeProcess] = []
@@ -54,6 +62,16 @@ class Bench:
         if not all(math.isfinite(v) for v in vals):
             self.bad.append((topic, ns(msg.header.stamp), vals))
         return ns(msg.header.stamp), vals
+
+    def _sample(self, msg):
+        if _from_a_node(msg):
+            self.samples.append((len(self.sensors), ns(msg.header.stamp)))
+        return self._vector("sensors", msg, msg.position)
+
+    def _current(self, msg):
+        if _from_a_node(msg):
+            self.answers.append(ns(msg.header.stamp))
+        return self._vector("currents", msg, msg.effort)
 
     def _speed(self, msg):
         if not math.isfinite(msg.data):
@@ -118,7 +136,8 @@ class Bench:
             self.probe.executor.spin_once(timeout_sec=0.02)
 
     def sample_indices(self, since: int = 0) -> list[int]:
-        return sorted({k // self.dt_ns for k, _ in self.sensors[since:]})
+        """Indices of the model's samples recorded (from ``sensors[since:]`` on), sorted."""
+        return sorted({k // self.dt_ns for i, k in self.samples if i >= since})
 
     def assert_lossless(self, since: int = 0, answered: tuple[tuple[int, int], ...] | None = None
                         ) -> int:
@@ -133,7 +152,10 @@ class Bench:
         missing = sorted(set(range(ks[0], ks[-1] + 1)) - set(ks))
         assert not missing, f"samples never published: {missing[:20]} ({len(missing)})"
         got = {k // self.dt_ns for k, _ in self.currents}
-        for lo, hi in answered or ((ks[0], ks[-1]),):
+        # the probe records a writer only once it has matched it: answers published before
+        # that (the model counts any step without one in unanswered_steps) are not checked
+        first = min(self.answers, default=ks[-1] * self.dt_ns) // self.dt_ns
+        for lo, hi in answered or ((max(ks[0], first), ks[-1]),):
             unanswered = [k for k in ks[:-1] if lo <= k < hi and k not in got]
             assert not unanswered, f"stepped without a recorded answer: {unanswered[:20]}"
         return len(ks)

@@ -270,14 +270,16 @@ def test_bad_runtime_parameters_of_the_new_settings_are_refused_and_nothing_chan
         b.wait(_running(b, 200), what="200 steps")
         for name, value, why in (
                 ("on_missing_current", "skip", "on_missing_current: expected one of"),
-                ("recorders", -1, "recorders: must be an integer >= 0"),
-                ("recorder_window", 0, "recorder_window: must be an integer >= 1"),
-                ("dt", -1e-4, "dt: must be a number > 0 [s] (0 = the machine file's twin.dt)")):
+                # ranges live in the descriptors: rclpy refuses them before the node sees them
+                ("recorders", -1, "Parameter recorders out of range. Min: 0, Max: 16"),
+                ("recorder_window", 0, "Parameter recorder_window out of range. Min: 1"),
+                ("dt", -1e-4, "read-only parameter: dt")):
             r = b.probe.set_parameters("amb_model", **{name: value})[0]
             assert not r.successful and why in r.reason, (name, r.reason)
         for name, value, why in (
                 ("allow_unstable", "yes", "allow_unstable: must be true or false"),
-                ("dt", -1e-4, "dt: must be a number > 0")):
+                ("gain_scale", 11.0, "Parameter gain_scale out of range Min: 0.0, Max: 10.0"),
+                ("dt", -1e-4, "read-only parameter: dt")):
             r = b.probe.set_parameters("amb_controller", **{name: value})[0]
             assert not r.successful and why in r.reason, (name, r.reason)
         k = b.steps()
@@ -289,7 +291,7 @@ def test_bad_runtime_parameters_of_the_new_settings_are_refused_and_nothing_chan
         codes = b.close()
     n = b.assert_lossless()
     assert not b.bad and all(c == 0 for c in codes.values())
-    print(f"outcome: 6 bad values refused with their reason, the run went on ({n} samples, "
+    print(f"outcome: 7 bad values refused with their reason, the run went on ({n} samples, "
           "0 lost)")
 
 
@@ -317,7 +319,9 @@ def test_lockstep_waits_for_its_recorders_and_realtime_does_not(tmp_path):
         b.wait(lambda: any(s["level"] == cb.ERROR and s["message"].startswith(
             "waiting for recorder ? since sample 0") for s in b.statuses(cb.TWIN)), 60,
             "ERROR waiting for the recorder")
-        assert b.steps() == 0 and b.sample_indices() == [0]
+        # the handshake sample is republished until acked: a late-matched probe gets it too
+        b.wait(lambda: b.sample_indices() == [0], 30, "the handshake sample recorded")
+        assert b.steps() == 0
         b.wait(lambda: ack.get_subscription_count() > 0, 30, "the ack matched")
         send(0)
         b.wait(lambda: max(b.sample_indices()) == 50 and b.latest(cb.TWIN)["state"] ==

@@ -37,11 +37,17 @@ def test_controller_refuses_an_unstable_law_naming_dt_mode_and_largest_stable_dt
                      "set allow_unstable:=true"):
             assert part in st["message"], (part, st["message"])
         assert "sampled loop UNSTABLE at dt 0.0001 s" in refused.output()  # and in the log
-        # a stable dt given at run time is taken; an unstable one again refused
+        # dt is fixed for the node's life (read-only): a new dt means a new start
         r = b.probe.set_parameters("amb_controller", dt=2e-5)[0]
-        assert r.successful, r.reason
-        r = b.probe.set_parameters("amb_controller", dt=2e-4)[0]
-        assert not r.successful and "UNSTABLE at dt 0.0002 s" in r.reason
+        assert not r.successful and "read-only parameter: dt" in r.reason, r.reason
+        assert refused.stop() == 0
+        b.nodes.remove(refused)
+        n0 = len(b.diags)
+        b.controller(name="stable", machine=str(RIG), dt=2e-5)
+        b.wait(lambda: b.latest(cb.CTRL, n0) is not None, 60, "the restarted controller")
+        again = b.latest(cb.CTRL, n0)
+        assert again["level"] == cb.OK and again["state"] == "waiting", again
+        assert again["dt"] == "2e-05"
     finally:
         b.close()
     print(f"outcome: refused with '{st['message']}'")
@@ -76,7 +82,16 @@ def test_dt_zero_takes_the_machine_files_twin_dt_and_without_one_both_nodes_refu
         assert "dt: 0 means the machine file's twin.dt, which" in t["message"]
         assert "does not give" in t["message"]
         r = b.probe.set_parameters("amb_controller", machine=str(plain))[0]
-        assert not r.successful and "dt: 0 means the machine file's twin.dt" in r.reason
+        assert not r.successful and "read-only parameter: machine" in r.reason, r.reason
+    finally:
+        b.close()
+    b = cb.Bench(tmp_path)
+    b.controller(name="c_plain", machine=str(plain), dt=0.0)
+    try:
+        b.wait(lambda: b.latest(cb.CTRL) is not None, 60, "the controller's status")
+        c = b.latest(cb.CTRL)
+        assert c["level"] == cb.ERROR and c["state"] == "refused", c
+        assert "dt: 0 means the machine file's twin.dt, which" in c["message"]
     finally:
         b.close()
 
@@ -108,7 +123,9 @@ def test_a_runaway_is_a_fault_that_stops_the_samples_and_reset_recovers(tmp_path
     machine = tmp_path / "no_clearance.yaml"
     machine.write_text(yaml.safe_dump(d))
     b = cb.Bench(tmp_path, dt=2e-3)
-    model = b.model(machine=str(machine), initial_offset=[0.0, -1e-4])
+    # the runaway takes a few samples: the model waits for two readers of its samples (the
+    # controller and this probe), so the probe records from sample 0
+    model = b.model(machine=str(machine), initial_offset=[0.0, -1e-4], min_subscribers=2)
     b.controller(machine=str(machine), allow_unstable=True)
     try:
         b.wait(lambda: (b.latest(cb.TWIN) or {}).get("state") == "fault", 60, "the fault")

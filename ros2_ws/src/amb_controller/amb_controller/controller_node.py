@@ -142,7 +142,8 @@ class ControllerNode(Node):
             self._install(p, *build_bank(p))
         except ValueError as exc:
             self.error = str(exc)
-            self.get_logger().error(f"refused: {exc}; idle until a valid configuration is set")
+            self.get_logger().error(f"refused: {exc}; idle until a valid configuration is set "
+                                    "(machine and dt only at start)")
         # deep enough that a slow recorder of a lockstep run loses nothing (reliable)
         qos = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
         self._pub = self.create_publisher(JointState, "/amb/currents", qos)
