@@ -1,12 +1,27 @@
-"""Twin speed: lockstep steps per wall second against the topic round-trip limit measured
-in the same run, core step compute times, realtime mode at 1 kHz (rate and jitter).
+"""Twin speed, measured side by side in one run (prints numbers, asserts nothing):
 
-Prints numbers, asserts nothing. Targets: lockstep >= half of 1 / round trip; model and
-controller step compute time each < 20 us. Run: .venv/bin/python benchmarks/twin_speed.py
+1. core step compute times: the model (measure + step, linear and nonlinear actuator law)
+   and the controller bank, in-process;
+2. a bare JointState ping-pong between two processes (``benchmarks/jointstate_pong.py``:
+   the same message type, QoS and executor as the nodes) - the topic round-trip limit;
+3. lockstep on the rig: model + controller nodes, closed-loop steps per wall second, and
+   their ratio to the ping-pong rate of (2);
+4. realtime (``amb_bringup.realtime_run``) on ``examples/rig_1khz.yaml`` at 1, 2 and 5 kHz:
+   achieved rate, drift, arrival-interval percentiles, late currents, overruns.
+
+Targets (issue "Realtime that keeps time"): realtime 1 kHz for 60 s >= 999 samples per
+wall second, drift <= 1 tick, arrival p99 <= dt + 300 us, late currents <= 0.1 %;
+lockstep >= 2000 steps/s and >= 0.8 of the ping-pong; model step <= 20 us (nonlinear),
+controller step <= 15 us.
+
+Run: ``.venv/bin/python benchmarks/twin_speed.py [--seconds 60] [--short]``
+(``--short``: 10 s at 1 kHz, 5 s at 2 and 5 kHz, 5000 lockstep steps).
 """
 
 from __future__ import annotations
 
+import argparse
+import subprocess
 import sys
 import tempfile
 import time
@@ -21,25 +36,25 @@ for p in ("amb_model", "amb_controller", "amb_analysis", "amb_bringup"):
 
 import ros_harness as rh  # noqa: E402
 
-MACHINE = (REPO / "config/machines/rig_two_bearing.yaml")
-if not MACHINE.exists():
-    MACHINE = rh.MACHINE
+RIG = REPO / "config/machines/rig_two_bearing.yaml"
+RIG_1KHZ = REPO / "examples/rig_1khz.yaml"
 
 
-def pct(x, qs=(50, 90, 99, 99.9)):
-    return "  ".join(f"p{q:g} {np.percentile(x, q):8.1f}" for q in qs)
+def pct(x, qs=(50, 99)) -> str:
+    return ", ".join(f"p{q:g} {np.percentile(x, q):.1f}" for q in qs) + f", max {np.max(x):.1f}"
 
 
-def core_times(machine_path: Path, dt: float = 1e-4, n: int = 20000) -> None:
+def core_times(machine_path: Path, dt: float, n: int = 20000) -> dict[str, float]:
+    """p50 [us] of the model's measure + step per law and of the controller bank step."""
     from amb_analysis.simulate import make_pair
     from amb_model.machine import Machine
 
     m = Machine.from_yaml(machine_path)
+    out = {}
     for law in ("linear", "nonlinear"):
-        twin, bank = make_pair(m, dt, actuator_law=law, initial_offset=1e-4 + 0j,
-                               input_delay_steps=1)
+        twin, bank = make_pair(m, dt, actuator_law=law, initial_offset=1e-5 + 0j)
         tm, tc = np.empty(n), np.empty(n)
-        pc = time.perf_counter
+        pc = time.perf_counter_ns
         for k in range(n):
             t0 = pc()
             y = twin.measure()
@@ -48,115 +63,126 @@ def core_times(machine_path: Path, dt: float = 1e-4, n: int = 20000) -> None:
             t2 = pc()
             twin.step(u)
             t3 = pc()
-            tm[k] = (t1 - t0) + (t3 - t2)
-            tc[k] = t2 - t1
-        print(f"core step [us], {law} actuator, {twin.plant.sensed.n_states} plant states, "
-              f"{bank.n_axes} axes:")
-        print(f"  model  (measure + step): {pct(tm[100:] * 1e6)}")
-        print(f"  control (bank.step):     {pct(tc[100:] * 1e6)}")
+            tm[k], tc[k] = (t1 - t0) + (t3 - t2), t2 - t1
+        tm, tc = tm[200:] * 1e-3, tc[200:] * 1e-3
+        print(f"  model step, {law:9s} law: {pct(tm)} us "
+              f"({twin.plant.sensed.n_states} plant states)")
+        out[f"model_{law}"] = float(np.median(tm))
+        out["controller"] = float(np.median(tc))
+    print(f"  controller bank step:      {pct(tc)} us ({bank.n_axes} axes)")
+    return out
 
 
-def main() -> None:
-    from diagnostic_msgs.msg import DiagnosticArray
+def ping_pong(env: dict, tmp: Path, probe, n: int, executor: str) -> float:
+    """Round trips per second of a bare JointState ping-pong with a pong process."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    print(f"machine: {MACHINE.relative_to(REPO)}")
-    core_times(MACHINE)
+    cmd = [sys.executable, str(REPO / "benchmarks" / "jointstate_pong.py")]
+    pong = subprocess.Popen(cmd + ([executor] if executor == "events" else []), env=env,
+                            cwd=tmp, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    try:
+        qos = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
+        pub = probe.node.create_publisher(JointState, "/bench/ping", qos)
+        got: list[int] = []
+        sub = probe.node.create_subscription(
+            JointState, "/bench/pong", lambda m: got.append(m.header.stamp.nanosec), qos)
+        probe.spin_until(lambda: pub.get_subscription_count() > 0
+                         and sub.get_publisher_count() > 0, 60, "the pong process")
+        msg = JointState(name=["A.x", "A.y", "B.x", "B.y"], position=[1e-5, 0.0, 0.0, 0.0])
+        t_start = 0.0
+        for k in range(1, n + 1):
+            if k == 200:
+                t_start = time.perf_counter()
+            msg.header.stamp.nanosec = k
+            pub.publish(msg)
+            while not got or got[-1] != k:
+                probe.executor.spin_once(timeout_sec=1.0)
+        rate = (n - 199) / (time.perf_counter() - t_start)
+        probe.node.destroy_subscription(sub)
+        probe.node.destroy_publisher(pub)
+        return rate
+    finally:
+        pong.send_signal(2)
+        pong.wait(10)
+
+
+def lockstep_rate(env: dict, tmp: Path, probe, n_steps: int) -> tuple[float, dict]:
+    """Closed-loop lockstep steps per wall second on the rig (probe arrival times)."""
+    from sensor_msgs.msg import JointState
+
+    arrivals = probe.record(JointState, "/amb/sensors", keep=lambda m: time.perf_counter())
+    ctrl = rh.NodeProcess("amb_controller.controller_node", {"machine": str(RIG)}, tmp, env,
+                          name="ctrl_ls")
+    model = rh.NodeProcess("amb_model.model_node",
+                           {"machine": str(RIG), "max_steps": n_steps, "min_subscribers": 2,
+                            "initial_offset": [0.0, -1e-4], "current_timeout": 5.0},
+                           tmp, env, name="model_ls")
+    try:
+        probe.spin_until(lambda: len(arrivals) >= n_steps, 600, "the lockstep run",
+                         watch=(model, ctrl))
+    finally:
+        codes = {"model": model.stop(), "controller": ctrl.stop()}
+    a = np.array(arrivals[200:n_steps])
+    arrivals.clear()
+    return (len(a) - 1) / (a[-1] - a[0]), codes
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=60.0, help="realtime window at 1 kHz [s]")
+    ap.add_argument("--short", action="store_true", help="a quick pass (see the docstring)")
+    ap.add_argument("--skip-realtime", action="store_true")
+    a = ap.parse_args(argv)
+    secs_1k = 10.0 if a.short else a.seconds
+    secs_hi = 5.0 if a.short else 20.0
+    n_lock = 5000 if a.short else 20000
+
+    from amb_bringup import realtime_run
+
+    load = Path("/proc/loadavg").read_text().split()[0]
+    print(f"twin speed ({time.strftime('%Y-%m-%d %H:%M')}, load average {load})")
+    print("1. core steps (rig_two_bearing at 2e-5 s):")
+    core = core_times(RIG, 2e-5)
     tmp = Path(tempfile.mkdtemp(prefix="twin_speed_"))
     dom = rh.new_domain_id()
     env = rh.ros_env(tmp, dom)
     probe = rh.Probe(dom, "bench")
-    from amb_model.machine import Machine
-
-    names = Machine.from_yaml(MACHINE).axis_names
-    dt = 1e-4
-
-    # 1) round trip through the controller node: probe -> /amb/sensors -> controller -> back
-    ctrl = rh.NodeProcess("amb_controller.controller_node",
-                          {"machine": str(MACHINE), "dt": dt, "watchdog_timeout": 5.0},
-                          tmp, env, name="ctrl_rt")
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-
-    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-    pub = probe.node.create_publisher(JointState, "/amb/sensors", qos)
-    got = []
-    sub = probe.node.create_subscription(JointState, "/amb/currents",
-                                         lambda m: got.append(m.header.stamp.nanosec), qos)
-    probe.spin_until(lambda: pub.get_subscription_count() > 0
-                     and probe.node.count_publishers("/amb/currents") > 0, 30, "controller")
-    msg = JointState(name=names, position=[0.0] * len(names))
-    rts = []
-    for k in range(1, 1501):
-        msg.header.stamp.nanosec = k
-        t0 = time.perf_counter()
-        pub.publish(msg)
-        while not got or got[-1] != k:
-            probe.executor.spin_once(timeout_sec=0.5)
-            if time.perf_counter() - t0 > 2:
-                break
-        rts.append(time.perf_counter() - t0)
-    rts = np.array(rts[100:]) * 1e6
-    ctrl.stop()
-    probe.node.destroy_subscription(sub)
-    probe.node.destroy_publisher(pub)
-    rt_med = float(np.median(rts))
-    print(f"topic round trip probe -> controller node -> probe [us]: {pct(rts)}")
-
-    # 2) lockstep: model + controller, rate from the model's own step counter
-    diags = probe.record(DiagnosticArray, "/diagnostics", keep=lambda a: (time.monotonic(),
-                                                                          rh.diagnostic_values(a)))
-    n_steps = 20000
-    ctrl = rh.NodeProcess("amb_controller.controller_node", {"machine": str(MACHINE), "dt": dt},
-                          tmp, env, name="ctrl_ls")
-    model = rh.NodeProcess("amb_model.model_node",
-                           {"machine": str(MACHINE), "dt": dt, "max_steps": n_steps,
-                            "initial_offset": [1e-4, 0.0]}, tmp, env, name="model_ls")
-
-    def steps():
-        s = [(t, int(d["amb_model: twin"]["steps"])) for t, d in diags
-             if "amb_model: twin" in d]
-        return s
-
-    probe.spin_until(lambda: any(n >= n_steps for _, n in steps()), 300, "lockstep run",
-                     watch=(model, ctrl))
-    s = [x for x in steps() if 0 < x[1] < n_steps]
-    (t0, n0), (t1, n1) = s[0], s[-1]
-    rate = (n1 - n0) / (t1 - t0)
-    late = [d["amb_model: twin"] for _, d in diags if "amb_model: twin" in d][-1]
-    model.stop()
-    ctrl.stop()
-    print(f"lockstep: {rate:8.0f} steps per wall s ({n1 - n0} steps), late {late['late']}, "
-          f"missing {late['missing']}")
-    print(f"  round-trip limit 1/median rt = {1e6 / rt_med:8.0f} /s; lockstep / limit = "
-          f"{rate * rt_med / 1e6:.2f} (target >= 0.5); real-time factor at dt {dt} s = "
-          f"{rate * dt:.3f}")
-
-    # 3) realtime at 1 kHz: arrival times of the samples at the probe, model's late counts
-    diags.clear()
-    arrivals = probe.record(JointState, "/amb/sensors", keep=lambda m: time.perf_counter())
-    ctrl = rh.NodeProcess("amb_controller.controller_node",
-                          {"machine": str(MACHINE), "dt": 1e-3}, tmp, env, name="ctrl_rt1k")
-    model = rh.NodeProcess("amb_model.model_node",
-                           {"machine": str(MACHINE), "dt": 1e-3, "mode": "realtime"},
-                           tmp, env, name="model_rt1k")
-    probe.spin_until(lambda: len(arrivals) > 200, 60, "realtime samples", watch=(model, ctrl))
-    arrivals.clear()
-    t_start = time.perf_counter()
-    probe.spin_until(lambda: time.perf_counter() - t_start > 5.0, 10, "5 s of realtime")
-    a = np.array(arrivals)
-    periods = np.diff(a) * 1e6
-    cur = [d["amb_model: twin"] for _, d in diags if "amb_model: twin" in d]
-    model.stop()
-    ctrl.stop()
-    probe.close()
-    print(f"realtime 1 kHz: achieved {len(a) / (a[-1] - a[0]):7.1f} samples/s over "
-          f"{a[-1] - a[0]:.1f} s")
-    print(f"  sample period at the probe [us]: {pct(periods)}  max {periods.max():.0f}")
-    print(f"  |period - 1000 us| [us]: {pct(np.abs(periods - 1000))}")
-    if cur:
-        print(f"  model: late {cur[-1]['late']}, missing {cur[-1]['missing']}, "
-              f"steps {cur[-1]['steps']}")
+    try:
+        print("2. bare JointState ping-pong between two processes:")
+        pp = {}
+        for ex in ("single", "events"):
+            pp[ex] = ping_pong(env, tmp, probe, 3000, ex)
+            print(f"  {ex:6s} executor on the pong side: {pp[ex]:.0f} round trips/s")
+        print("3. lockstep, rig_two_bearing, model + controller nodes:")
+        rate, codes = lockstep_rate(env, tmp, probe, n_lock)
+        print(f"  {rate:.0f} closed-loop steps/s ({n_lock} steps; exit codes {codes}); "
+              f"ratio to the ping-pong (single executor) {rate / pp['single']:.2f} "
+              f"(target >= 0.8; >= 2000 steps/s)")
+    finally:
+        probe.close()
+    results = []
+    if not a.skip_realtime:
+        print("4. realtime on examples/rig_1khz.yaml:")
+        for dt, secs in ((1e-3, secs_1k), (5e-4, secs_hi), (2e-4, secs_hi)):
+            r = realtime_run.measure(RIG_1KHZ, secs, dt, REPO / "config" / "nodes",
+                                     tmp / f"rt_{round(1 / dt)}", say=lambda s: None)
+            results.append(r)
+            for line in r.lines():
+                print(f"  {line}")
+    print("summary:")
+    print(f"  model step p50 linear {core['model_linear']:.1f} us, nonlinear "
+          f"{core['model_nonlinear']:.1f} us (target <= 20); controller "
+          f"{core['controller']:.1f} us (target <= 15)")
+    print(f"  lockstep {rate:.0f} steps/s = {rate / pp['single']:.2f} x ping-pong "
+          f"{pp['single']:.0f}/s (events-executor pong {pp['events']:.0f}/s)")
+    for r in results:
+        print(f"  realtime {1 / r.dt:.0f} Hz: {r.rate:.1f}/s, drift {r.drift_ticks:+.2f}, "
+              f"p99 interval {r.interval_p99_us:.0f} us, late "
+              f"{100 * float(r.model.get('late_fraction', 'nan')):.2f} %, overruns "
+              f"{r.model.get('overruns')}; holds: {r.holds}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

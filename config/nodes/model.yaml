@@ -3,7 +3,7 @@
 /**:
   ros__parameters:
     machine: config/machines/rig_two_bearing.yaml
-    mode: lockstep            # lockstep (the model is the clock) | realtime (wall timer at dt)
+    mode: lockstep            # lockstep (the model is the clock) | realtime (deadlines at dt)
     dt: 0.0                   # s, 0 = the machine file's twin.dt (the rig: 2e-5 s)
     initial_offset: [0.0, -1.0e-4]   # m, rigid start offset [x, y]
     initial_speed: 0.0        # rad/s

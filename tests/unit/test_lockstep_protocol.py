@@ -185,14 +185,18 @@ def test_realtime_holds_counts_late_and_missing_and_never_waits():
     p.realtime_sent()  # sample 0 out
     assert p.on_currents(0, [], [1, 1, 1, 1]) == "accepted"
     np.testing.assert_array_equal(p.realtime_take(), [1, 1, 1, 1])
-    p.realtime_sent()  # sample 1 out; the answer to 0 again arrives
+    p.realtime_sent()  # sample 1 out; the answer to 0 again arrives: late, never applied
     assert p.on_currents(0, [], [2, 2, 2, 2]) == "late"
-    np.testing.assert_array_equal(p.realtime_take(), [2, 2, 2, 2])  # zero-order hold
-    assert p.late == 1 and p.missing == 0
+    np.testing.assert_array_equal(p.realtime_take(), [1, 1, 1, 1])  # zero-order hold
+    assert p.late == 1 and p.missing == 1 and p.unanswered_steps == 0
+    assert p.round_trips == [0.0]  # the one accepted answer (the fake clock stood still)
     p.realtime_sent()
     clock.t += 0.3
     np.testing.assert_array_equal(p.realtime_take(), [0, 0, 0, 0])  # wait acts as zero
-    assert p.missing == 1 and p.unanswered_steps == 1 and p.state == "waiting_for_currents"
+    assert p.missing == 2 and p.unanswered_steps == 1 and p.state == "waiting_for_currents"
+    # a tick caught up after an overrun (no sample out) holds and counts skipped
+    np.testing.assert_array_equal(p.realtime_take(), [0, 0, 0, 0])
+    assert p.skipped == 1 and p.missing == 2 and p.k == 4
     h, clock = proto(mode="realtime", on_missing_current="hold")
     h.realtime_ready(True)
     h.realtime_sent()
@@ -242,9 +246,16 @@ def test_sample_gate_sorts_samples_and_checks_their_spacing():
     assert g.check(6 * DT_NS, list("abcd"), [0, 0, 0, 0]) == "unknown_names"
     assert g.check(4 * DT_NS, [], [0, 0, 0, 0]) == "stale_stamp"
     assert g.check(6 * DT_NS, [], [0, 0, 0, 0]) == "new" and g.dt_mismatch == 0
-    assert g.check(11 * DT_NS, [], [0, 0, 0, 0]) == "new"  # a model at 5 dt
-    assert g.dt_mismatch == 1 and g.mismatch_ns == 5 * DT_NS
+    assert g.check(11 * DT_NS, [], [0, 0, 0, 0]) == "new"  # a gap: 4 samples caught up
+    assert g.check(12 * DT_NS, [], [0, 0, 0, 0]) == "new"
+    assert not g.gaps_only() and g.dt_mismatch == 0 and g.gaps == 4
+    assert g.check(17 * DT_NS, [], [0, 0, 0, 0]) == "new"  # only gaps in a window:
+    assert g.check(22 * DT_NS, [], [0, 0, 0, 0]) == "new"  # a model at 5 dt
+    assert g.gaps_only() and g.dt_mismatch == 2 and g.mismatch_ns == 5 * DT_NS
+    assert not g.gaps_only()  # an empty window is no evidence
+    assert g.check(23 * DT_NS + 1, [], [0, 0, 0, 0]) == "new"  # off the sample grid
+    assert g.dt_mismatch == 3
     assert g.rejected == {"wrong_length": 1, "unknown_names": 1, "non_finite": 1,
                           "stale_stamp": 1}
     g.forget()  # watchdog: a restarted model starts at 0
-    assert g.check(0, [], [0, 0, 0, 0]) == "new" and g.samples == 4
+    assert g.check(0, [], [0, 0, 0, 0]) == "new" and g.samples == 8

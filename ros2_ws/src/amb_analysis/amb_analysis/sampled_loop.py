@@ -14,6 +14,7 @@ import scipy.linalg as la
 
 from amb_controller.discrete import DiscreteController
 from amb_model.machine import Machine, MachineError, MagneticBearing
+from amb_model.realtime import computation_delay
 from amb_model.sampled import SampledStep, sample, sensed_plant
 
 from . import arguments
@@ -97,9 +98,13 @@ class SampledLoop:
 
 
 def discrete_eigenvalues(machine: Machine, speed: float, dt: float, delay_steps: int = 0,
-                         method: str = "tustin") -> np.ndarray:
+                         method: str = "tustin", mode: str = "lockstep") -> np.ndarray:
     """s-plane eigenvalues ``ln(z)/dt`` of the sampled loop (z = 0 maps to -inf).
 
-    For many speeds at one period, build a :class:`SampledLoop` once instead.
+    ``delay_steps`` samples of input delay; ``mode="realtime"`` adds the realtime twin's
+    computation delay (the answer to sample k acts at tick k + 1:
+    :data:`amb_model.realtime.COMPUTATION_DELAY`), so the loop is the one the realtime
+    model runs. For many speeds at one period, build a :class:`SampledLoop` once instead.
     """
-    return SampledLoop(machine, dt, delay_steps, method).eigenvalues(speed)
+    delay = int(delay_steps) + computation_delay(mode)
+    return SampledLoop(machine, dt, delay, method).eigenvalues(speed)

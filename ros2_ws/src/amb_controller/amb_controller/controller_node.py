@@ -19,6 +19,7 @@ The laws clamp their output to the bearing's ``max_current``.
 
 from __future__ import annotations
 
+import array
 import math
 import time
 
@@ -93,6 +94,16 @@ def law_verdict(machine: Machine, dt: float, method: str):
 
     v = loop_verdict(machine, dt, 0, method, speed=0.0, search=False)
     return v if v.stable else loop_verdict(machine, dt, 0, method, speed=0.0, search=True)
+
+
+def realtime_verdict(machine: Machine, dt: float, method: str):
+    """The same loop as :func:`law_verdict` with the realtime model's computation delay
+    (the answer to sample k acts at tick k + 1), at standstill, without the dt search."""
+    from amb_analysis.startup_check import loop_verdict
+    from amb_model.realtime import computation_delay
+
+    return loop_verdict(machine, dt, computation_delay("realtime"), method, speed=0.0,
+                        search=False)
 
 
 def build_bank(p: dict) -> tuple[ControllerBank, Machine, object]:
@@ -171,6 +182,9 @@ class ControllerNode(Node):
         self.p, self.bank, self.error = dict(p), bank, ""
         self._names = bank.names
         self._msg = JointState(name=bank.names)
+        # the answer's vector: one array.array reused (no per-element conversion by rclpy)
+        self._effort = array.array("d", bytes(8 * len(bank.names)))
+        self._effort_view = np.frombuffer(self._effort, dtype=np.float64)
         self.gate = SampleGate(bank.names, bank.dt)
         self._verdict, self._stable = verdict.sentence(), verdict.stable
         nb = len(machine.magnetic_bearings)
@@ -191,6 +205,11 @@ class ControllerNode(Node):
         if not verdict.stable:
             self.get_logger().warn(f"allow_unstable: running a law that diverges: "
                                    f"{self._verdict}")
+        else:  # against a realtime model the answer acts one sample later
+            rt = realtime_verdict(machine, bank.dt, bank.method)
+            if not rt.stable:
+                self.get_logger().warn(f"against a realtime model (one sample of computation "
+                                       f"delay): {rt.sentence()}")
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         new = dict(self.p)
@@ -241,7 +260,8 @@ class ControllerNode(Node):
             self._saturated_total += 1
         out = self._msg
         out.header = msg.header
-        out.effort = u.tolist()
+        self._effort_view[:] = u
+        out.effort = self._effort
         self._answered_stamp = self.gate.last
         self._pub.publish(out)
 
@@ -285,6 +305,7 @@ class ControllerNode(Node):
                 out.append((E, f"bearing {name}: |y| {r:.3g} m beyond the runaway bound "
                                f"{bd:.3g} m (no clearance given)"))
         g = self.gate
+        g.gaps_only()  # every spacing of this status period a gap: counted as mismatches
         if g.dt_mismatch > self._mismatch_seen:
             out.append((E, f"dt mismatch: samples spaced {g.mismatch_ns * 1e-9:.6g} s, this "
                            f"controller runs at dt {self.bank.dt:.6g} s ({g.dt_mismatch} "
@@ -329,7 +350,7 @@ class ControllerNode(Node):
                 ("samples", g.samples), ("repeats", g.repeats), ("tripped", self._tripped),
                 ("rejected", g.rejected_total),
                 *((f"rejected_{k}", v) for k, v in g.rejected.items()),
-                ("dt", self.bank.dt), ("dt_mismatch", g.dt_mismatch),
+                ("dt", self.bank.dt), ("dt_mismatch", g.dt_mismatch), ("gaps", g.gaps),
                 ("saturated_samples", self._saturated_total),
                 *((f"peak_{n}_m", float(r)) for n, r in zip(self._bearings, self._peak,
                                                              strict=True)),

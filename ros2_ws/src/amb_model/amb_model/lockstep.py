@@ -35,11 +35,16 @@ Lockstep (the model is the clock)::
   waiting_for_recorders, an ERROR after ``current_timeout``). The required recorders are
   the first ``recorders`` distinct names heard.
 
-Realtime (a wall timer at dt, from discovery on): the tick steps with the latest accepted currents
-(zero-order hold); an answer not to the previous sample is counted ``late``; none for
-``current_timeout`` counts ``missing`` and steps with zero (``wait`` and ``zero``: a
-realtime loop cannot wait) or the last answer (``hold``), counted ``unanswered_steps``.
-Realtime never waits on recorders.
+Realtime (ticks on absolute deadlines, :class:`amb_model.realtime.DeadlineLoop`, from
+discovery on): the tick over sample k steps with the answer to sample k if it arrived by
+the deadline; the twin's input delay line then applies it one tick later (the computation
+delay, :data:`amb_model.realtime.COMPUTATION_DELAY`). An answer to any other sample is
+``late``: counted and never applied. A tick without its answer is ``missing`` and holds
+the last answer (zero-order hold); after ``current_timeout`` without any answer the tick
+steps with zero (``wait`` and ``zero``: a realtime loop cannot wait) or the last answer
+(``hold``), counted ``unanswered_steps``. Ticks caught up after an overrun (their sample
+never went out) hold the current too and count ``skipped``. Realtime never waits on
+recorders. Round trips (sample out to its answer accepted) are kept for the status.
 """
 
 from __future__ import annotations
@@ -139,6 +144,8 @@ class ModelProtocol:
         next lockstep sample goes through the handshake again. Stamps keep counting."""
         self.state = "waiting_for_discovery"
         self.late = self.missing = self.repeats = self.unanswered_steps = 0
+        self.skipped = 0  # realtime ticks caught up without their sample going out
+        self.round_trips: list[float] = []  # [s] sample out -> answer accepted (recent)
         self.rejected = dict.fromkeys(REASONS, 0)
         self.steps = 0
         self.acks_heard = 0
@@ -197,15 +204,14 @@ class ModelProtocol:
             self.answered = self._fresh = True
             self.t_answer = now
             self.stale = False
+            self.round_trips.append(now - self.t_out)
+            if len(self.round_trips) > 20000:
+                del self.round_trips[:10000]
             return "accepted"
         if d == -1 and self._prev_republished == self.k - 1:
             self.repeats += 1
             return "repeat"
-        if self.mode == "realtime":  # zero-order hold of the latest answer; late at the tick
-            self.u[:] = self._buf
-            self.t_answer = now
-        else:
-            self.late += 1
+        self.late += 1  # an answer to an earlier sample: never applied
         return "late"
 
     def on_ack(self, name: str, stamp: int) -> str:
@@ -345,16 +351,19 @@ class ModelProtocol:
         self._sent(self.clock())
 
     def realtime_take(self) -> np.ndarray:
-        """Realtime tick over sample k: the currents to hold (counts late / missing),
-        then on to sample k + 1."""
+        """Realtime tick over sample k: the answer to sample k if it arrived, else the
+        held current (counts missing / unanswered_steps / skipped), then on to sample
+        k + 1. The array is reused."""
         now = self.clock()
-        if self.answered:
+        if not self.out:  # caught up after an overrun: the DAC holds its output
+            self.skipped += 1
+        elif self.answered:
             self.state = "running"
             self.u_last[:] = self.u
         elif self.t_answer is not None and now - self.t_answer <= self.timeout:
-            self.late += 1  # counted once per tick without its own answer
+            self.missing += 1  # this sample's answer is not in: hold the last one
             self.state = "running"
-            self.u_last[:] = self.u
+            self.u[:] = self.u_last
         else:
             self.missing += 1
             self.unanswered_steps += 1
@@ -414,6 +423,7 @@ class ModelProtocol:
                 "unanswered_steps": self.unanswered_steps, "sample": self.k,
                 "steps": self.steps, "fault": self.fault_text,
                 "stale": self.state == "waiting_for_currents" or self.stale,
+                "skipped": self.skipped,
                 "on_missing_current": self.policy, "recorders": self.n_recorders,
                 "recorder_lag": self.recorder_lag(self.k)[1]}
 
@@ -425,7 +435,10 @@ class SampleGate:
     ``wrong_length``, ``unknown_names``, ``non_finite``, ``stale_stamp`` (a stamp before
     the last one answered). A refused sample is answered with nothing. After
     :meth:`forget` (start, watchdog) any stamp is new. The spacing of consecutive new
-    stamps is checked against dt (``dt_mismatch`` counts those that differ)."""
+    stamps is checked against dt: a whole multiple of dt is a gap (``gaps`` counts the
+    samples a realtime model caught up without sending them), any other spacing counts in
+    ``dt_mismatch``, and so do the gaps of a window (:meth:`gaps_only`, once per status)
+    in which no spacing was dt (a model at a longer period)."""
 
     REASONS = ("wrong_length", "unknown_names", "non_finite", "stale_stamp")
 
@@ -435,12 +448,25 @@ class SampleGate:
         self.y = np.zeros(len(self.axes))
         self.rejected = dict.fromkeys(self.REASONS, 0)
         self.samples = self.repeats = self.dt_mismatch = 0
+        self.gaps = 0  # samples a realtime model stepped without sending (overruns)
+        self._spacings_dt = self._spacings_gap = 0  # since the last gaps_only()
         self.last: int | None = None
         self.spacing_ns: int | None = None  # spacing of the last two new stamps
         self.mismatch_ns: int | None = None  # the last spacing that differed from dt
 
     def forget(self) -> None:
         self.last = None
+
+    def gaps_only(self) -> bool:
+        """True when every spacing since the last call was a whole multiple of dt, none
+        dt itself: a model at a longer period, not one that caught up; then counted in
+        ``dt_mismatch``. Resets the window."""
+        only = self._spacings_gap > 0 and self._spacings_dt == 0
+        if only:
+            self.dt_mismatch += self._spacings_gap
+            self.mismatch_ns = self.spacing_ns
+        self._spacings_dt = self._spacings_gap = 0
+        return only
 
     @property
     def rejected_total(self) -> int:
@@ -460,9 +486,15 @@ class SampleGate:
                 self.rejected["stale_stamp"] += 1
                 return "stale_stamp"
             self.spacing_ns = stamp - self.last
-            if self.spacing_ns != self.dt_ns:
+            m, r = divmod(self.spacing_ns, self.dt_ns) if self.dt_ns else (0, 1)
+            if r == 0 and m > 1:  # a realtime model caught up a stall
+                self.gaps += m - 1
+                self._spacings_gap += 1
+            elif self.spacing_ns != self.dt_ns:  # off the sample grid
                 self.dt_mismatch += 1
                 self.mismatch_ns = self.spacing_ns
+            else:
+                self._spacings_dt += 1
         self.last = stamp
         self.samples += 1
         return "new"

@@ -24,6 +24,7 @@ an unstable verdict is a WARN (another controller may be connected).
 
 from __future__ import annotations
 
+import array
 import json
 import math
 import time
@@ -44,6 +45,7 @@ from .lockstep import POLICIES, ModelProtocol, stamp_ns
 from .machine import Machine
 from .node_main import run_node
 from .node_parameters import Limit, declare, refusal
+from .realtime import DeadlineLoop, computation_delay, percentiles_us, realtime_budget, step_times
 from .twin import ACTUATOR_LAWS, Twin
 
 MODES = ("lockstep", "realtime")
@@ -52,7 +54,8 @@ OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs levels, sent as bytes([level])
 # name: (default, description)
 PARAMETERS = {
     "machine": ("", "machine description file (YAML, API.md)"),
-    "mode": ("lockstep", "lockstep (the model is the clock) or realtime (wall timer)"),
+    "mode": ("lockstep", "lockstep (the model is the clock) or realtime (absolute "
+                         "deadlines on the monotonic clock, one sample of computation delay)"),
     "dt": (0.0, "sample period [s]; 0 = the machine file's twin.dt"),
     "initial_offset": ([0.0, 0.0], "rigid start offset of the whole rotor [x, y] in m"),
     "speed": (0.0, "spin speed target [rad/s]; the run starts from initial_speed"),
@@ -178,7 +181,8 @@ def build_twin(p: dict) -> tuple[Machine, Twin]:
         nums[key] = float(v)
     twin = Twin(machine, dt, speed=nums["initial_speed"], target_speed=nums["speed"],
                 acceleration=nums["acceleration"], actuator_law=p["actuator_law"],
-                input_delay_steps=p["input_delay_steps"], sensor_noise=nums["sensor_noise"],
+                input_delay_steps=p["input_delay_steps"] + computation_delay(p["mode"]),
+                sensor_noise=nums["sensor_noise"],
                 seed=p["noise_seed"], initial_offset=complex(float(off[0]), float(off[1])),
                 speed_resolution=nums["speed_resolution"])
     return machine, twin
@@ -205,7 +209,9 @@ class ModelNode(Node):
                                  QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(Float64, "/amb/speed_command", self._on_speed_command, 10)
         self.create_service(Trigger, "~/reset", self._on_reset)
-        self._timer = None
+        self._loop: DeadlineLoop | None = None
+        self._executor = None
+        self._step_ns: list[int] = []
         self._speed_rejected = 0
         self._t_status = time.monotonic()
         if problems:
@@ -234,6 +240,10 @@ class ModelNode(Node):
         names = twin.names
         self._names = names
         self._msg = JointState(name=names)
+        # the published vector: one array.array reused (rclpy takes it without converting
+        # element by element, as it does a list) with a numpy view to fill it
+        self._position = array.array("d", bytes(8 * len(names)))
+        self._position_view = np.frombuffer(self._position, dtype=np.float64)
         self._clock_msg = Clock()
         self.proto = ModelProtocol(
             names, twin.dt, mode=p["mode"], on_missing_current=p["on_missing_current"],
@@ -244,15 +254,21 @@ class ModelNode(Node):
         self._t_status = time.monotonic()
         self._steps_at_status = 0
         self._fault_logged = False
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-            self._timer = None
+        self._loop = None
         if p["mode"] == "realtime":
-            self._timer = self.create_timer(twin.dt, self._realtime_tick)
+            self._loop = DeadlineLoop(twin.dt, self._realtime_tick, self._spin)
+            self._step_ns = step_times(twin)
+        delay = (f"delay {p['input_delay_steps']} + 1 computation (realtime)"
+                 if p["mode"] == "realtime" else f"delay {p['input_delay_steps']}")
         self.get_logger().info(
             f"machine {machine.name!r}, {p['mode']}, dt {twin.dt} s, axes {names}, "
-            f"{p['actuator_law']} actuator, delay {p['input_delay_steps']}, on missing "
+            f"{p['actuator_law']} actuator, {delay}, on missing "
             f"current: {p['on_missing_current']}, recorders {p['recorders']}")
+        if p["mode"] == "realtime":
+            b = realtime_budget(twin.dt, self._step_ns, [])
+            self.get_logger().info(
+                f"realtime: a step takes {b['step_p99_us']:.0f} us (p99) of the {twin.dt * 1e6:.0f}"
+                " us period; the round trip is measured once the controller answers")
         try:
             self._stable, self._verdict = startup_verdict(
                 machine, twin.dt, twin.delay, [twin.speed, twin.target_speed])
@@ -314,6 +330,8 @@ class ModelNode(Node):
         self.twin.reset()
         self.proto.k += 1 if self.proto.out else 0  # a new state never reuses a stamp
         self.proto.reset_counts()
+        if self._loop is not None:  # realtime: the deadlines start again at discovery
+            self._loop = DeadlineLoop(self.twin.dt, self._realtime_tick, self._spin)
         self._fault_logged = False
         response.success = True
         response.message = f"reset at sample {self.proto.k}" + (
@@ -332,7 +350,8 @@ class ModelNode(Node):
         ns = self.proto.stamp
         msg = self._msg
         _stamp(ns, msg.header.stamp)
-        msg.position = y.tolist()
+        self._position_view[:] = y
+        msg.position = self._position
         self._pub.publish(msg)
         if self.p["mode"] == "lockstep":
             _stamp(ns, self._clock_msg.clock)
@@ -356,12 +375,19 @@ class ModelNode(Node):
         return (self._pub.get_subscription_count() >= self.p["min_subscribers"]
                 and self._currents_sub.get_publisher_count() > 0)
 
+    def _spin(self, timeout: float) -> None:
+        self._executor.spin_once(timeout_sec=timeout)
+
     def run(self, executor) -> None:
-        """The node's loop: lockstep as the protocol says, or spinning for the realtime
-        timer; /diagnostics at status_period in every state."""
+        """The node's loop: lockstep as the protocol says, or the realtime deadline loop;
+        /diagnostics at status_period in every state."""
+        self._executor = executor
         while rclpy.ok():
             self._maybe_status()
             proto = self.proto
+            if proto is not None and self._loop is not None:
+                self._realtime_slice()
+                continue
             if proto is None or self.p["mode"] != "lockstep":
                 executor.spin_once(timeout_sec=0.05)
                 continue
@@ -381,17 +407,33 @@ class ModelNode(Node):
         if time.monotonic() - self._t_status >= period:
             self._publish_status()
 
-    def _realtime_tick(self) -> None:
-        proto = self.proto
-        if self.twin is None or proto.state == "fault" or proto.done:
+    def _realtime_slice(self) -> None:
+        """One slice of the realtime loop: before discovery (and in fault / done) spin;
+        at discovery publish the first sample and anchor the deadlines on it; then the
+        :class:`DeadlineLoop` (spin until just before the deadline, tick at it)."""
+        proto, loop = self.proto, self._loop
+        if proto.state == "fault" or proto.done:
+            self._executor.spin_once(timeout_sec=0.05)
             return
-        if not proto.realtime_ready(self._lockstep_ready()):
-            return
-        if proto.out:  # a sample is out: step over it
-            self._step(proto.realtime_take())
-            if proto.state == "fault":
+        if not loop.started:
+            if not proto.realtime_ready(self._lockstep_ready()):
+                self._executor.spin_once(timeout_sec=0.01)
                 return
-        if self._publish_sample():
+            if self._publish_sample():
+                proto.realtime_sent()
+            loop.start()
+            return
+        loop.run_once()
+
+    def _realtime_tick(self, n: int) -> None:
+        """Tick over the sample out and ``n - 1`` caught-up ticks, then publish the newest
+        sample (DeadlineLoop's overrun policy)."""
+        proto = self.proto
+        for _ in range(n):
+            if proto.state == "fault" or proto.done:
+                return
+            self._step(proto.realtime_take())
+        if proto.state != "fault" and self._publish_sample():
             proto.realtime_sent()
 
     # ------------------------------------------------------------------ status
@@ -456,7 +498,9 @@ class ModelNode(Node):
                   "steps_per_s": steps / span, "mode": self.p["mode"], "dt": self.twin.dt,
                   "speed_command_rejected": self._speed_rejected,
                   "loop_stable": self._stable, "loop": self._verdict, "publishers": extra,
-                  "node": self.get_fully_qualified_name()}
+                  "node": self.get_fully_qualified_name(), **self._realtime_values()}
+        if self._loop is not None and self._loop.started:
+            level, text = self._realtime_status(level, text, values)
         out.append(DiagnosticStatus(level=bytes([level]), name="amb_model: twin", message=text,
                                     hardware_id=hw,
                                     values=[KeyValue(key=k, value=str(v))
@@ -465,13 +509,47 @@ class ModelNode(Node):
         self._diag_pub.publish(arr)
         self._speed_pub.publish(Float64(data=float(rep["speed"])))
 
+    def _realtime_values(self) -> dict:
+        """Realtime figures of the last status period: ticks, overruns, skipped and lost
+        ticks, drift [ticks], tick lateness (p50/p99/max [us]), late-answer fraction, and
+        whether dt can be held here (:func:`realtime_budget`)."""
+        loop = self._loop
+        if loop is None or not loop.started:
+            return {}
+        st = loop.stats
+        late = percentiles_us(st.take_lateness())
+        proto = self.proto
+        ticks = max(proto.steps - proto.skipped, 1)
+        budget = realtime_budget(self.twin.dt, self._step_ns, proto.round_trips[-2000:])
+        return {"ticks": st.ticks, "overruns": st.overruns, "lost_ticks": st.lost_ticks,
+                "drift_ticks": round(loop.drift_ticks(), 3),
+                "lateness_p50_us": late.get("p50", 0.0), "lateness_p99_us": late.get("p99", 0.0),
+                "lateness_max_us": late.get("max", 0.0),
+                "late_fraction": proto.missing / ticks,
+                "computation_delay": computation_delay("realtime"), **budget}
+
+    def _realtime_status(self, level: int, text: str, v: dict) -> tuple[int, str]:
+        """Add the realtime verdict to the status: WARN when dt cannot be held here
+        (measured round trip) or ticks were lost."""
+        rt = (f"realtime: overruns {v['overruns']}, skipped {self.proto.skipped}, lost "
+              f"{v['lost_ticks']}, drift {v['drift_ticks']:.2f} ticks, lateness p99 "
+              f"{v['lateness_p99_us']:.0f} us, late answers {100 * v['late_fraction']:.2f} %")
+        if v["round_trip_measured"] and not v["realtime_holds"]:
+            level = max(level, WARN)
+            rt += (f"; dt {self.twin.dt:g} s cannot be held here (step p99 "
+                   f"{v['step_p99_us']:.0f} us + round trip p99 {v['round_trip_p99_us']:.0f} us;"
+                   f" smallest dt that holds ~{v['realtime_min_dt']:.2g} s)")
+        if v["lost_ticks"]:
+            level = max(level, WARN)
+        return level, f"{text}; {rt}"
+
     def summary(self) -> str:
         """The run's counts as JSON (printed at stop)."""
         if self.proto is None:
             return json.dumps({"state": "idle", "error": self.error})
         v = self.proto.values()
         keys = ("state", "late", "missing", "rejected", "wrong_stamp", "unanswered_steps",
-                "repeats", "sample", "steps", "fault")
+                "repeats", "skipped", "sample", "steps", "fault")
         return json.dumps({k: v[k] for k in keys} | {"rejected_by_reason": self.proto.rejected})
 
     def close(self) -> None:

@@ -17,6 +17,7 @@ SIGINT during the shutdown is absorbed instead of interrupting the clean-up.
 from __future__ import annotations
 
 import faulthandler
+import os
 import signal
 import threading
 from collections.abc import Callable
@@ -42,6 +43,24 @@ def _on_sigint(signum, frame) -> None:  # noqa: ANN001 - signal handler signatur
     raise KeyboardInterrupt
 
 
+EXECUTORS = ("single", "events")
+
+
+def make_executor(kind: str | None = None):
+    """The executor every node spins with: ``single`` (rclpy's SingleThreadedExecutor, the
+    default) or ``events`` (rclpy.experimental.EventsExecutor), from ``kind`` or the
+    environment variable ``AMB_EXECUTOR``. Only ``spin_once`` is ever used: the events
+    executor's ``spin()`` ignores SIGINT and does not return after a callback raised."""
+    kind = kind or os.environ.get("AMB_EXECUTOR", "single")
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    if kind != "single":
+        raise ValueError(f"AMB_EXECUTOR: expected one of {EXECUTORS}, got {kind!r}")
+    return SingleThreadedExecutor()
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> None:
     """Build the node with ``factory`` and spin it until shutdown.
 
@@ -55,7 +74,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> None
     try:
         rclpy.init(args=args)
         node = factory()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         run = getattr(node, "run", None)
         if run is not None:

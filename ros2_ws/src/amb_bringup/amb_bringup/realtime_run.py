@@ -1,0 +1,249 @@
+"""The realtime leg: ``python -m amb_bringup.realtime_run [MACHINE] [--seconds S] [--dt D]``.
+
+Starts the model in realtime mode and the controller as processes, lets the loop settle
+for a second, then measures for ``S`` seconds of wall time, from outside, with a probe
+that receives every sample (:class:`RealtimeResult`):
+
+- the achieved rate (samples received per wall second) and the drift of the sample
+  clock against the wall clock [ticks] over the window;
+- the arrival intervals of the samples at the probe (p50 / p99 / max, µs);
+- samples never sent (the model caught up an overrun: stamps skipped);
+
+and, from the model's own /diagnostics, its overruns, lost ticks, tick lateness, the
+fraction of ticks whose answer was not in by the deadline, and whether this dt can be
+held on this machine (step time + round trip; :func:`amb_model.model_node.realtime_budget`).
+
+Targets (printed, never asserted: realtime on a shared machine is a measurement) are
+those of ``docs/twin_contract.md`` ("Realtime"). Exit 0 when the loop ran (whether it
+held the targets or not, as printed), 1 when a node died, the model faulted or no samples
+came, 2 for a bad machine file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from amb_model.machine import Machine, MachineError
+
+from . import supervisor
+
+MODEL_STATUS = "amb_model: twin"
+# What "holds real time" means here (docs/twin_contract.md, "Realtime")
+TARGETS = {"rate_fraction": 0.999, "drift_ticks": 1.0, "interval_p99_over_dt_us": 300.0,
+           "late_fraction": 0.001}
+
+
+@dataclass
+class RealtimeResult:
+    """One realtime measurement. Rates per wall second; intervals in µs; ``drift_ticks``
+    wall ticks minus sample ticks over the window (seen by the probe); the ``model_*``
+    fields are the model's own last status."""
+
+    machine: str
+    dt: float  # s
+    seconds: float  # s wall of the window
+    samples: int = 0
+    rate: float = 0.0  # samples per wall second
+    drift_ticks: float = 0.0
+    skipped: int = 0  # stamps never received within the window
+    interval_p50_us: float = 0.0
+    interval_p99_us: float = 0.0
+    interval_max_us: float = 0.0
+    model: dict = field(default_factory=dict)
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def holds(self) -> dict[str, bool]:
+        """Each target: met or not."""
+        dt_us = self.dt * 1e6
+        late = float(self.model.get("late_fraction", 1.0))
+        return {"rate": self.rate >= TARGETS["rate_fraction"] / self.dt,
+                "drift": abs(self.drift_ticks) <= TARGETS["drift_ticks"],
+                "jitter": self.interval_p99_us - dt_us <= TARGETS["interval_p99_over_dt_us"],
+                "late currents": late <= TARGETS["late_fraction"]}
+
+    def lines(self) -> list[str]:
+        m = self.model
+        holds = self.holds
+        verdict = ("held real time" if all(holds.values()) else
+                   "did NOT hold real time (" + ", ".join(k for k, v in holds.items() if not v)
+                   + " off target)")
+        out = [f"realtime {self.machine} at dt {self.dt * 1e3:g} ms ({1 / self.dt:.0f} Hz), "
+               f"{self.seconds:.1f} s wall: {verdict}",
+               f"  rate {self.rate:.1f} samples/s of {1 / self.dt:.0f}; drift "
+               f"{self.drift_ticks:+.2f} ticks; {self.skipped} samples never sent",
+               f"  arrival intervals p50 {self.interval_p50_us:.0f} us, p99 "
+               f"{self.interval_p99_us:.0f} us, max {self.interval_max_us:.0f} us "
+               f"(dt {self.dt * 1e6:.0f} us)"]
+        if m:
+            out.append(
+                f"  model: overruns {m.get('overruns')}, skipped {m.get('skipped')}, lost "
+                f"ticks {m.get('lost_ticks')}, tick lateness p99 "
+                f"{float(m.get('lateness_p99_us', 0)):.0f} us, late currents "
+                f"{100 * float(m.get('late_fraction', 0)):.2f} %, round trip p99 "
+                f"{float(m.get('round_trip_p99_us', 0)):.0f} us, step p99 "
+                f"{float(m.get('step_p99_us', 0)):.0f} us -> smallest dt that holds ~"
+                f"{float(m.get('realtime_min_dt', 0)) * 1e3:.2g} ms")
+        out += [f"  problem: {p}" for p in self.problems]
+        return out
+
+    def write_json(self, path: Path) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(asdict(self) | {"holds": self.holds}, indent=2))
+
+
+class Probe:
+    """Receives every sample (monotonic arrival time, stamp) and the model's status."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
+        from sensor_msgs.msg import JointState
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("amb_realtime_probe", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.arrivals: list[tuple[int, int]] = []  # (monotonic ns, stamp ns)
+        self.status: dict[str, str] = {}
+        self.faults: list[str] = []
+        self.node.create_subscription(
+            JointState, "/amb/sensors", self._on_sample,
+            QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE))
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
+
+    def _on_sample(self, msg) -> None:
+        st = msg.header.stamp
+        self.arrivals.append((time.monotonic_ns(), st.sec * 1_000_000_000 + st.nanosec))
+
+    def _on_diag(self, arr) -> None:
+        for s in arr.status:
+            if s.name == MODEL_STATUS:
+                self.status = {kv.key: kv.value for kv in s.values}
+                if self.status.get("fault"):
+                    self.faults.append(self.status["fault"])
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self.rclpy.try_shutdown(context=self.context)
+
+
+def analyse(arrivals: list[tuple[int, int]], dt: float) -> dict:
+    """Rate, drift, skipped stamps and arrival-interval percentiles of ``arrivals``
+    (monotonic ns, stamp ns) in one window."""
+    if len(arrivals) < 2:
+        return {}
+    t = np.array([a for a, _ in arrivals], dtype=np.int64)
+    k = np.array([s for _, s in arrivals], dtype=np.int64) // round(dt * 1e9)
+    wall = (t[-1] - t[0]) * 1e-9
+    iv = np.diff(t) * 1e-3
+    return {"samples": len(t), "seconds": wall, "rate": (len(t) - 1) / wall,
+            "drift_ticks": wall / dt - float(k[-1] - k[0]),
+            "skipped": int(k[-1] - k[0] + 1 - len(np.unique(k))),
+            "interval_p50_us": float(np.percentile(iv, 50)),
+            "interval_p99_us": float(np.percentile(iv, 99)), "interval_max_us": float(iv.max())}
+
+
+def measure(machine_path: Path, seconds: float, dt: float | None = None,
+            config: Path = Path("config/nodes"), log_dir: Path | None = None,
+            settle: float = 1.0, timeout: float = 60.0, say=print) -> RealtimeResult:
+    """Run the realtime pair for ``settle`` + ``seconds`` and measure the window."""
+    machine = Machine.from_yaml(machine_path)
+    dt = float(dt or machine.twin.dt or 0.0)
+    if not dt > 0:
+        raise MachineError(f"{machine_path}: no twin.dt; give --dt")
+    res = RealtimeResult(machine=machine.name, dt=dt, seconds=seconds)
+    common = {"machine": str(Path(machine_path).resolve()), "dt": dt}
+    nodes = []
+    probe = Probe()
+    try:
+        nodes.append(supervisor.start_node(
+            "model", config, {**common, "mode": "realtime", "initial_offset": [0.0, 0.0],
+                              "min_subscribers": 2, "status_period": 0.5},
+            log_dir=log_dir))
+        nodes.append(supervisor.start_node("controller", config, dict(common), log_dir=log_dir))
+        t_end = time.monotonic() + timeout
+        while len(probe.arrivals) < 10:
+            if time.monotonic() > t_end:
+                res.problems.append(f"no samples within {timeout:.0f} s")
+                return res
+            dead = supervisor.first_exited(nodes)
+            if dead is not None:
+                res.problems.append(f"{dead.name} exited with {dead.returncode}: "
+                                    + " | ".join(dead.tail(5)))
+                return res
+            probe.spin_for(0.1)
+        probe.spin_for(settle)
+        n0 = len(probe.arrivals)
+        say(f"  measuring {seconds:g} s of realtime at {1 / dt:.0f} Hz ...")
+        probe.spin_for(seconds)
+        window = probe.arrivals[n0:]
+        probe.spin_for(0.6)  # the status of the window's end
+        for k, v in analyse(window, dt).items():
+            setattr(res, k, v)
+        res.model = dict(probe.status)
+        if probe.faults:
+            res.problems.append(f"model fault: {probe.faults[0]}")
+        dead = supervisor.first_exited(nodes)
+        if dead is not None:
+            res.problems.append(f"{dead.name} exited with {dead.returncode} during the run")
+    finally:
+        codes = supervisor.stop_nodes(nodes)
+        probe.close()
+    res.problems += [f"{n} exited with {c} at stop" for n, c in codes.items() if c != 0]
+    return res
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m amb_bringup.realtime_run",
+                                 description=__doc__.splitlines()[0])
+    ap.add_argument("machine", nargs="?", type=Path, default=Path("examples/rig_1khz.yaml"))
+    ap.add_argument("--seconds", type=float, default=10.0, help="measured window [s]")
+    ap.add_argument("--dt", type=float, default=0.0,
+                    help="sample period [s] (default: the machine file's twin.dt)")
+    ap.add_argument("--out", type=Path, default=Path("out/realtime"),
+                    help="directory for realtime.json and the node logs")
+    ap.add_argument("--config", type=Path, default=Path("config/nodes"))
+    a = ap.parse_args(argv)
+    if not a.seconds > 0:
+        ap.error("--seconds: must be > 0")
+    from amb_model.dds_loopback import use_loopback
+
+    use_loopback()
+    os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
+    try:
+        res = measure(a.machine, a.seconds, a.dt or None, a.config, a.out / "logs")
+    except (MachineError, OSError) as exc:
+        print(f"realtime run: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    for line in res.lines():
+        print(line, flush=True)
+    res.write_json(a.out / "realtime.json")
+    print(f"  written {a.out / 'realtime.json'}")
+    if res.problems:
+        print("realtime run: FAILED: " + "; ".join(res.problems))
+        return 1
+    print("realtime run: OK (ran; the targets above are measured, not required)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
