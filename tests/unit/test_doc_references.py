@@ -14,8 +14,7 @@ SOURCES = [*ROOT.glob("*.md"), *ROOT.glob("docs/**/*.md"), *ROOT.glob("config/**
 MD = re.compile(r"(?<![\w/.-])((?:[\w.-]+/)*[\w.-]+\.md)\b")
 DOCS = re.compile(r"(?<![\w/.-])(docs/[\w./-]*[\w-])")
 # Owned by other branches of this round (twin nodes): their pointers are replaced there.
-PENDING = {"ros2_ws/src/amb_model/amb_model/model_node.py",
-           "ros2_ws/src/amb_controller/amb_controller/controller_node.py"}
+PENDING: set[str] = set()  # files whose references are known stale (none)
 
 
 def _resolves(ref: str, source: Path) -> bool:

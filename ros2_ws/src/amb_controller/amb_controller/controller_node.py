@@ -35,6 +35,7 @@ from amb_model.lockstep import SampleGate, stamp_ns
 from amb_model.machine import Machine
 from amb_model.node_main import run_node
 from amb_model.node_parameters import Limit, declare, refusal
+from amb_model.plausibility import log_plausibility
 from amb_model.twin import controller_settings, runaway_bounds
 
 from .channel import ControllerBank, watchdog_expired
@@ -43,7 +44,7 @@ from .discrete import METHODS
 OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs levels, sent as bytes([level])
 
 PARAMETERS = {
-    "machine": ("", "machine description file (YAML, API.md)"),
+    "machine": ("", "machine description file (YAML, docs/machine_file.md)"),
     "dt": (0.0, "loop period the laws are discretised at [s] (the model's dt); 0 = the "
                 "machine file's twin.dt"),
     "method": ("tustin", "discretisation of controller + amplifier: tustin or zoh"),
@@ -180,6 +181,7 @@ class ControllerNode(Node):
 
     def _install(self, p: dict, bank: ControllerBank, machine: Machine, verdict) -> None:
         self.p, self.bank, self.error = dict(p), bank, ""
+        log_plausibility(machine, self.get_logger().warn)
         self._names = bank.names
         self._msg = JointState(name=bank.names)
         # the answer's vector: one array.array reused (no per-element conversion by rclpy)

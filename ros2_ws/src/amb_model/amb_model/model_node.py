@@ -45,6 +45,7 @@ from .lockstep import POLICIES, ModelProtocol, stamp_ns
 from .machine import Machine
 from .node_main import run_node
 from .node_parameters import Limit, declare, refusal
+from .plausibility import log_plausibility
 from .realtime import DeadlineLoop, computation_delay, percentiles_us, realtime_budget, step_times
 from .twin import ACTUATOR_LAWS, Twin
 
@@ -53,7 +54,7 @@ OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs levels, sent as bytes([level])
 
 # name: (default, description)
 PARAMETERS = {
-    "machine": ("", "machine description file (YAML, API.md)"),
+    "machine": ("", "machine description file (YAML, docs/machine_file.md)"),
     "mode": ("lockstep", "lockstep (the model is the clock) or realtime (absolute "
                          "deadlines on the monotonic clock, one sample of computation delay)"),
     "dt": (0.0, "sample period [s]; 0 = the machine file's twin.dt"),
@@ -237,6 +238,7 @@ class ModelNode(Node):
         if self.proto is not None:
             self._next_sample = self.proto.k + (1 if self.proto.out else 0)
         self.p, self.machine, self.twin, self.error = dict(p), machine, twin, ""
+        log_plausibility(machine, self.get_logger().warn)
         names = twin.names
         self._names = names
         self._msg = JointState(name=names)
