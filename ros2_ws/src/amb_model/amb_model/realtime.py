@@ -3,7 +3,8 @@
 Tick k falls due at the deadline ``t_k = t_0 + k dt`` of one monotonic clock [ns], never
 after a relative sleep, so the sample clock cannot drift from the wall clock. Between
 deadlines the loop hands the time to ``spin`` (the executor: currents arrive there),
-up to ``busy`` before the deadline, and polls with ``spin(0)`` for the rest.
+up to ``busy`` before the deadline (0.3 ms, at most a quarter of dt), and polls with
+``spin(0)`` for the rest: waking from a sleep takes longer than that here.
 
 The computation delay: a digital controller's answer to sample k cannot act before the
 next tick. The realtime model therefore applies the current computed from sample k at
@@ -119,7 +120,8 @@ class DeadlineLoop:
     """The realtime loop of one model. ``dt`` [s]; ``tick(n)`` steps n samples and
     publishes the newest (n > 1 after an overrun); ``spin(timeout_s)`` processes what
     arrives for at most ``timeout_s``; ``clock`` monotonic [ns]; ``busy`` [s] before a
-    deadline is polled instead of slept; ``max_catch_up`` [ticks] (0: 1 s worth).
+    deadline is polled instead of slept (at most dt / 4); ``max_catch_up`` [ticks] (0: 1 s
+    worth).
 
     :meth:`start` anchors tick 0 at now (the caller has just published sample 0);
     :meth:`run_once` then does one slice of the loop and returns what it did."""
@@ -132,7 +134,8 @@ class DeadlineLoop:
         if self.dt_ns < 1:
             raise ValueError(f"dt: must be at least 1 ns, got {dt!r}")
         self.tick, self.spin, self.clock = tick, spin, clock
-        self.busy_ns = max(0, round(busy * 1e9))
+        # polling costs a core: never more than a quarter of the period
+        self.busy_ns = max(0, min(round(busy * 1e9), self.dt_ns // 4))
         self.max_catch_up = int(max_catch_up) or max(1, round(1e9 / self.dt_ns))
         self.stats = TickStats()
         self.t0: int | None = None
