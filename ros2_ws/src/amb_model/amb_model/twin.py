@@ -37,6 +37,7 @@ the twin then refuses to step until :meth:`Twin.reset`.
 
 from __future__ import annotations
 
+import cmath
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -130,7 +131,6 @@ class BearingWatch:
     names: tuple[str, ...]
     clearance: np.ndarray  # m, inf where the machine gives none
     bound: np.ndarray  # m, runaway bound (runaway_bounds)
-    peak: np.ndarray  # max |z| / clearance since the last report
     peak_r: np.ndarray  # max |z| [m] since the last report
     touchdown: np.ndarray  # bool, contact since the last report
     touchdowns: np.ndarray  # int, number of samples in contact
@@ -142,17 +142,19 @@ class BearingWatch:
         c = np.array([b.clearance if b.clearance is not None else np.inf
                       for b in machine.magnetic_bearings], dtype=float)
         return cls(tuple(b.name for b in machine.magnetic_bearings), c,
-                   runaway_bounds(machine), np.zeros(nb), np.zeros(nb),
+                   runaway_bounds(machine), np.zeros(nb),
                    np.zeros(nb, dtype=bool), np.zeros(nb, dtype=int))
 
     def update(self, z: np.ndarray) -> str:
         """``z`` complex rotor displacement at each bearing's actuator node [m] (finite).
-        Returns "" or the sentence of a runaway."""
+        Returns "" or the sentence of a runaway. (Runs every sample: the common case, no
+        bearing at its clearance or bound, costs three array operations.)"""
         r = np.abs(z)
         np.maximum(self.peak_r, r, out=self.peak_r)
-        use = r / self.clearance
-        np.maximum(self.peak, use, out=self.peak)
-        contact = use >= 1.0
+        if not (r >= self._alarm).any():
+            self.in_contact = False
+            return ""
+        contact = r >= self.clearance
         self.in_contact = bool(contact.any())
         if self.in_contact:
             self.touchdown |= contact
@@ -165,6 +167,15 @@ class BearingWatch:
                     f"the runaway bound {self.bound[j]:.3g} m (no clearance given)")
             return f"runaway: bearing {self.names[j]} displaced {r[j]:.3g} m, beyond {what}"
         return ""
+
+    def __post_init__(self) -> None:
+        # the first of clearance and runaway bound per bearing: below it nothing to do
+        self._alarm = np.minimum(self.clearance, self.bound)
+
+    @property
+    def peak(self) -> np.ndarray:
+        """Peak clearance use (max |z| / clearance) since the last report."""
+        return self.peak_r / self.clearance
 
     def report(self) -> list[dict]:
         """One entry per bearing (clearance use, zone, touchdown); restarts the peak.
@@ -181,13 +192,11 @@ class BearingWatch:
             else:
                 e["clearance"] = "none"
             out.append(e)
-        self.peak[:] = 0.0
         self.peak_r[:] = 0.0
         self.touchdown[:] = False
         return out
 
     def reset(self) -> None:
-        self.peak[:] = 0.0
         self.peak_r[:] = 0.0
         self.touchdown[:] = False
         self.touchdowns[:] = 0
@@ -260,6 +269,8 @@ class Twin:
             self._imax = np.array([b.actuator.max_current or np.inf for b in bearings])
             self._axis_coeffs = tuple(np.repeat(a, 2) for a in (
                 self._K, self._i0, self._c, self._ki, self._ks, self._imax))
+            c_axis, lim_axis = self._axis_coeffs[2], self._axis_coeffs[5]
+            self._axis_bounds = (-lim_axis, -0.95 * c_axis, 0.95 * c_axis)
         # Rotor displacement at the actuators: the air gap of eq. 6 and the watch.
         p = self.plant.sensed.plant
         psi = p.reduction.Psi
@@ -303,6 +314,7 @@ class Twin:
         limits = [b.actuator.max_current for b in bearings]
         self._limit = (np.repeat([lim if lim is not None else np.inf for lim in limits], 2)
                        if any(lim is not None for lim in limits) else None)
+        self._neg_limit = None if self._limit is None else -self._limit
         self._C_meas = self.plant.sensed.C_voltage / self._gain[:, None]
         # every output of a state in one product: measured displacement, then actuator gap
         self._C_out = np.vstack([self._C_meas, C_gap])
@@ -334,8 +346,11 @@ class Twin:
     def _outputs(self) -> None:
         """Outputs of the current state (one product), the clearance watch and the fault
         check on them."""
-        np.dot(self._C_out, self.plant.x, out=self._out)
-        if not np.isfinite(self._out).all() or not np.isfinite(self.plant.x).all():
+        x = self.plant.x
+        np.dot(self._C_out, x, out=self._out)
+        # one sum: any nan or inf in the state makes it non-finite (so does a state near
+        # 1e308, far beyond every runaway bound)
+        if not cmath.isfinite(np.add.reduce(x)):
             self.fault = f"non-finite state at sample {self.k} (t = {self.t:.6g} s)"
             return
         why = self.watch.update(self._gap)
@@ -381,8 +396,8 @@ class Twin:
         iv = i.view(np.float64)
         if not np.isfinite(iv).all():
             raise ValueError(f"currents: must be finite [A], got {list(currents)}")
-        if self._limit is not None:
-            np.clip(iv, -self._limit, self._limit, out=iv)
+        if self._limit is not None:  # np.clip, without its Python layers
+            np.minimum(np.maximum(iv, self._neg_limit, out=iv), self._limit, out=iv)
         if self.delay:
             self._queue.append(i.copy())
             i = self._queue.popleft()
@@ -419,9 +434,11 @@ class Twin:
         returns ``i_eff - i`` so that the held input is ``i_eff``. Works on the axes as
         real pairs (x, y per bearing) through views of the complex channels."""
         K, i0, c, ki, ks, lim = self._axis_coeffs
-        ix = np.clip(np.ascontiguousarray(i).view(np.float64), -lim, lim)
+        neg_lim, gap_lo, gap_hi = self._axis_bounds
+        # np.clip without its Python layers
+        ix = np.minimum(np.maximum(np.ascontiguousarray(i).view(np.float64), neg_lim), lim)
         # the linear plant may cross the air gap; keep eq. 6 finite
-        x = np.clip(self._gap.view(np.float64), -0.95 * c, 0.95 * c)
+        x = np.minimum(np.maximum(self._gap.view(np.float64), gap_lo), gap_hi)
         # the held input: -ki i_eff + ks x = F_nl  ->  i_eff = (ks x - F_nl) / ki
         i_eff = (ks * x - pair_force(K, i0, c, ix, x)) / ki
         return i_eff.view(np.complex128) - i
