@@ -7,8 +7,9 @@ the live URL opens the stream, not rerun's welcome page.
 
 How long the viewer takes to show the end of the run (the last orbit, 60 µm in a 250 µm
 clearance, drawn at that size) is measured and printed, not asserted: it depends on the
-machine's load, and Chromium renders in software here. Chromium runs with every host name
-but 127.0.0.1 unresolvable; the outside hosts the page tried are printed and must be among
+machine's load, and Chromium renders in software here. The suite watches for it 15 s after
+the layout showed; AMB_WEB_VIEWER_WAIT=300 measures it on a slow machine. Chromium runs
+with every host name but 127.0.0.1 unresolvable; the outside hosts the page tried are printed and must be among
 the few the rerun 0.41 web viewer is known to try (fonts, update check, telemetry).
 
 Skips without Chromium, except on CI (CI=true), where it fails.
@@ -107,12 +108,19 @@ def _rerun_server(grpc: int, web: int) -> subprocess.Popen:
     return server
 
 
-def _watch_until_the_end(url: str, label: str, budget: float = 150.0
+# s the suite waits for the layout, then for the end of the run once the layout showed
+# (AMB_WEB_VIEWER_WAIT longer, to measure how long the end takes on a slow machine)
+LAYOUT_BUDGET = 90.0
+END_WAIT = float(os.environ.get("AMB_WEB_VIEWER_WAIT", "15"))
+
+
+def _watch_until_the_end(url: str, label: str, budget: float = LAYOUT_BUDGET
                          ) -> tuple[float | None, set[str]]:
     """Open ``url``; screenshot until bearing A's last orbit (60 µm in a 250 µm
-    clearance) is on screen or ``budget`` seconds pass. Asserts that the layout (circle and
-    trace) showed; returns when the end showed (None: not within the budget) and the
-    outside hosts the page tried."""
+    clearance) is on screen, or ``budget`` seconds pass without the layout, or
+    ``END_WAIT`` seconds pass after it showed. Asserts that the layout (circle and trace)
+    showed; returns when the end showed (None: not within the wait) and the outside hosts
+    the page tried."""
     from matplotlib.image import imread
 
     expected = 60.0 / 250.0
@@ -121,7 +129,8 @@ def _watch_until_the_end(url: str, label: str, budget: float = 150.0
         with Chromium() as c:
             t0 = time.monotonic()
             c.open(url)
-            while time.monotonic() - t0 < budget:
+            while time.monotonic() - t0 < (budget if t_layout is None
+                                           else t_layout + END_WAIT):
                 c.pump(2.0)
                 png = c.screenshot()
                 dt = time.monotonic() - t0
@@ -139,7 +148,8 @@ def _watch_until_the_end(url: str, label: str, budget: float = 150.0
             for dt, png in shots:
                 (Path(SCREENSHOTS) / f"{label}_{dt:05.1f}s.png").write_bytes(png)
     print(f"{label}: layout on screen after {t_layout} s, end of the run after {t_end} s "
-          f"(budget {budget:.0f} s, load average {os.getloadavg()[0]:.1f}); outside hosts "
+          f"(None: not within {END_WAIT:g} s of the layout; load average "
+          f"{os.getloadavg()[0]:.1f}); outside hosts "
           f"tried (unresolvable here): {sorted(outside - {'127.0.0.1'})}")
     assert t_layout is not None, "no orbit view with its clearance circle and trace showed"
     return t_end, outside - {"127.0.0.1"}
