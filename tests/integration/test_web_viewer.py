@@ -9,8 +9,9 @@ How long the viewer takes to show the end of the run (the last orbit, 60 µm in 
 clearance, drawn at that size) is measured and printed, not asserted: it depends on the
 machine's load, and Chromium renders in software here. The suite watches for it 15 s after
 the layout showed; AMB_WEB_VIEWER_WAIT=300 measures it on a slow machine. Chromium runs
-with every host name but 127.0.0.1 unresolvable; the outside hosts the page tried are printed and must be among
-the few the rerun 0.41 web viewer is known to try (fonts, update check, telemetry).
+with every host name but 127.0.0.1 unresolvable; the outside hosts the page tried are
+printed and must be among the few the rerun 0.41 web viewer is known to try (fonts,
+update check, telemetry).
 
 Skips without Chromium, except on CI (CI=true), where it fails.
 """
