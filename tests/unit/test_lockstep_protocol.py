@@ -180,10 +180,13 @@ def test_recorders_gate_the_start_and_the_window():
 
 def test_realtime_holds_counts_late_and_missing_and_never_waits():
     p, clock = proto(mode="realtime", current_timeout=0.2, recorders=3)
-    assert p.state == "waiting_for_discovery" and not p.realtime_ready(False)
-    assert p.realtime_ready(True) and p.state == "running" and p.realtime_ready(False)
-    p.realtime_sent()  # sample 0 out
+    assert p.state == "waiting_for_discovery" and p.realtime_start(False) == "wait"
+    assert p.realtime_start(True) == "publish" and p.state == "handshake"  # sample 0 out
+    assert p.realtime_start(False) == "wait"  # out, unanswered: no recorder is waited for
+    clock.t += 0.15  # past republish_period (0.1 s)
+    assert p.realtime_start(True) == "publish" and p.republished  # again, until answered
     assert p.on_currents(0, [], [1, 1, 1, 1]) == "accepted"
+    assert p.realtime_start(True) == "start" and p.state == "running"
     np.testing.assert_array_equal(p.realtime_take(), [1, 1, 1, 1])
     p.realtime_sent()  # sample 1 out; the answer to 0 again arrives: late, never applied
     assert p.on_currents(0, [], [2, 2, 2, 2]) == "late"
@@ -198,9 +201,9 @@ def test_realtime_holds_counts_late_and_missing_and_never_waits():
     np.testing.assert_array_equal(p.realtime_take(), [0, 0, 0, 0])
     assert p.skipped == 1 and p.missing == 2 and p.k == 4
     h, clock = proto(mode="realtime", on_missing_current="hold")
-    h.realtime_ready(True)
-    h.realtime_sent()
+    assert h.realtime_start(True) == "publish"
     h.on_currents(0, [], [3, 3, 3, 3])
+    assert h.realtime_start(True) == "start"
     h.realtime_take()
     h.realtime_sent()
     clock.t += 1.0

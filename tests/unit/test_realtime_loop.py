@@ -138,7 +138,7 @@ def realtime_run(machine: Machine, latency_ns, n_ticks: int, stall: dict | None 
                           clock=lambda: world.t * 1e-9)
     published, answers = [], []
 
-    def publish() -> None:
+    def publish(sent: bool = True) -> None:
         y = twin.measure().copy()
         k = proto.k
         published.append((k, y))
@@ -146,7 +146,8 @@ def realtime_run(machine: Machine, latency_ns, n_ticks: int, stall: dict | None 
         at = world.t + latency_ns(k)
         answers.append((k, u, at))
         world.send(at, lambda: proto.on_currents(k * DT_NS, twin.names, u))
-        proto.realtime_sent()
+        if sent:
+            proto.realtime_sent()
 
     def tick(n: int) -> None:
         for _ in range(n):
@@ -154,8 +155,10 @@ def realtime_run(machine: Machine, latency_ns, n_ticks: int, stall: dict | None 
         publish()
 
     loop = DeadlineLoop(DT, tick, world.spin, clock=world.clock)
-    assert proto.realtime_ready(True)
-    publish()
+    assert proto.realtime_start(True) == "publish"  # the handshake, as the node does it
+    publish(sent=False)
+    while proto.realtime_start(True) != "start":
+        world.spin(1e-3)
     loop.start()
     while loop.stats.ticks < n_ticks:
         loop.run_once()

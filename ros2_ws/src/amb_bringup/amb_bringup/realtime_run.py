@@ -65,10 +65,11 @@ class RealtimeResult:
         """Each target: met or not."""
         dt_us = self.dt * 1e6
         late = float(self.model.get("late_fraction", 1.0))
-        return {"rate": self.rate >= TARGETS["rate_fraction"] / self.dt,
-                "drift": abs(self.drift_ticks) <= TARGETS["drift_ticks"],
-                "jitter": self.interval_p99_us - dt_us <= TARGETS["interval_p99_over_dt_us"],
-                "late currents": late <= TARGETS["late_fraction"]}
+        return {"rate": bool(self.rate >= TARGETS["rate_fraction"] / self.dt),
+                "drift": bool(abs(self.drift_ticks) <= TARGETS["drift_ticks"]),
+                "jitter": bool(self.interval_p99_us - dt_us
+                               <= TARGETS["interval_p99_over_dt_us"]),
+                "late currents": bool(late <= TARGETS["late_fraction"])}
 
     def lines(self) -> list[str]:
         m = self.model
@@ -155,8 +156,8 @@ def analyse(arrivals: list[tuple[int, int]], dt: float) -> dict:
     k = np.array([s for _, s in arrivals], dtype=np.int64) // round(dt * 1e9)
     wall = (t[-1] - t[0]) * 1e-9
     iv = np.diff(t) * 1e-3
-    return {"samples": len(t), "seconds": wall, "rate": (len(t) - 1) / wall,
-            "drift_ticks": wall / dt - float(k[-1] - k[0]),
+    return {"samples": len(t), "seconds": float(wall), "rate": float((len(t) - 1) / wall),
+            "drift_ticks": float(wall / dt - float(k[-1] - k[0])),
             "skipped": int(k[-1] - k[0] + 1 - len(np.unique(k))),
             "interval_p50_us": float(np.percentile(iv, 50)),
             "interval_p99_us": float(np.percentile(iv, 99)), "interval_max_us": float(iv.max())}

@@ -36,7 +36,8 @@ Lockstep (the model is the clock)::
   the first ``recorders`` distinct names heard.
 
 Realtime (ticks on absolute deadlines, :class:`amb_model.realtime.DeadlineLoop`, from
-discovery on): the tick over sample k steps with the answer to sample k if it arrived by
+the handshake on: the first sample is republished until it is answered, then the
+deadlines start): the tick over sample k steps with the answer to sample k if it arrived by
 the deadline; the twin's input delay line then applies it one tick later (the computation
 delay, :data:`amb_model.realtime.COMPUTATION_DELAY`). An answer to any other sample is
 ``late``: counted and never applied. A tick without its answer is ``missing`` and holds
@@ -337,14 +338,27 @@ class ModelProtocol:
 
     # ------------------------------------------------------------------ realtime
 
-    def realtime_ready(self, discovered: bool) -> bool:
-        """Realtime: True once the tick may run (discovery seen once, like the lockstep
-        start: a falling rotor before any controller is heard is not a test of it)."""
-        if self.state == "waiting_for_discovery":
-            if not discovered:
-                return False
+    def realtime_start(self, discovered: bool) -> str:
+        """Realtime start, a handshake like lockstep's (a falling rotor before any
+        controller is heard is not a test of it): ``"wait"`` (spin: not discovered yet, or
+        sample k out and not answered), ``"publish"`` (publish sample k: the first time,
+        and again every ``republish_period``), ``"start"`` (its answer is in: anchor the
+        deadlines now; the first tick steps with that answer)."""
+        if self.state == "waiting_for_discovery" and not discovered:
+            return "wait"
+        now = self.clock()
+        if not self.out:
+            self._sent(now)
+            self.state = "handshake"
+            return "publish"
+        if self.answered:
             self.state = "running"
-        return True
+            return "start"
+        if now - self.t_republish >= self.republish_period:
+            self.t_republish = now
+            self.republished = True
+            return "publish"
+        return "wait"
 
     def realtime_sent(self) -> None:
         """Realtime: sample k has been published."""

@@ -410,20 +410,22 @@ class ModelNode(Node):
             self._publish_status()
 
     def _realtime_slice(self) -> None:
-        """One slice of the realtime loop: before discovery (and in fault / done) spin;
-        at discovery publish the first sample and anchor the deadlines on it; then the
-        :class:`DeadlineLoop` (spin until just before the deadline, tick at it)."""
+        """One slice of the realtime loop: the handshake (publish the first sample until
+        it is answered, :meth:`ModelProtocol.realtime_start`), then the
+        :class:`DeadlineLoop` anchored at the answer (spin until just before each
+        deadline, tick at it); in fault / done, spin."""
         proto, loop = self.proto, self._loop
         if proto.state == "fault" or proto.done:
             self._executor.spin_once(timeout_sec=0.05)
             return
         if not loop.started:
-            if not proto.realtime_ready(self._lockstep_ready()):
-                self._executor.spin_once(timeout_sec=0.01)
+            action = proto.realtime_start(self._lockstep_ready())
+            if action == "start":
+                loop.start()
                 return
-            if self._publish_sample():
-                proto.realtime_sent()
-            loop.start()
+            if action == "publish":
+                self._publish_sample()
+            self._executor.spin_once(timeout_sec=0.005)
             return
         loop.run_once()
 

@@ -1,9 +1,10 @@
 """The process lifecycle every node of the twin shares (ROS side, not core).
 
-``rclpy.init``, one SingleThreadedExecutor (the multi-threaded one stalls here), spin
-with ``spin_once`` (or the node's own ``run(executor)`` loop, as the lockstep model has),
-then a clean shutdown on Ctrl-C / SIGINT: ``close()`` if the node has one,
-``destroy_node()``, ``rclpy.try_shutdown()``, exit status 0.
+``rclpy.init``, one executor (:func:`make_executor`: the events executor unless
+AMB_EXECUTOR=single; the multi-threaded one stalls here), spin with ``spin_once`` (or
+the node's own ``run(executor)`` loop, as the lockstep model has), then a clean shutdown
+on Ctrl-C / SIGINT: ``close()`` if the node has one, ``destroy_node()``,
+``rclpy.try_shutdown()``, exit status 0.
 
 Why SIGINT is tracked here: rclpy's signal handler shuts the context down
 asynchronously and then raises KeyboardInterrupt through Python's handler, wherever the
@@ -46,19 +47,24 @@ def _on_sigint(signum, frame) -> None:  # noqa: ANN001 - signal handler signatur
 EXECUTORS = ("single", "events")
 
 
-def make_executor(kind: str | None = None):
-    """The executor every node spins with: ``single`` (rclpy's SingleThreadedExecutor, the
-    default) or ``events`` (rclpy.experimental.EventsExecutor), from ``kind`` or the
-    environment variable ``AMB_EXECUTOR``. Only ``spin_once`` is ever used: the events
-    executor's ``spin()`` ignores SIGINT and does not return after a callback raised."""
-    kind = kind or os.environ.get("AMB_EXECUTOR", "single")
+def make_executor(kind: str | None = None, context=None):
+    """The executor every node spins with: ``events`` (rclpy.experimental.EventsExecutor,
+    the default) or ``single`` (rclpy's SingleThreadedExecutor), from ``kind`` or the
+    environment variable ``AMB_EXECUTOR``. Measured here (benchmarks/twin_speed.py): the
+    events executor halves the lockstep step time (the single one rebuilds its wait set
+    in Python at every spin). Only ``spin_once`` is ever used: the events executor's
+    ``spin()`` ignores SIGINT and does not return after a callback raised, while from
+    ``spin_once`` a callback's exception surfaces (tests/unit/test_node_main.py)."""
+    kind = kind or os.environ.get("AMB_EXECUTOR", "events")
+    if kind not in EXECUTORS:
+        raise ValueError(f"AMB_EXECUTOR: expected one of {EXECUTORS}, got {kind!r}")
     if kind == "events":
         from rclpy.experimental import EventsExecutor
 
-        return EventsExecutor()
+        return EventsExecutor(context=context)
     if kind != "single":
         raise ValueError(f"AMB_EXECUTOR: expected one of {EXECUTORS}, got {kind!r}")
-    return SingleThreadedExecutor()
+    return SingleThreadedExecutor(context=context)
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> None:

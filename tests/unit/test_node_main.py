@@ -1,0 +1,56 @@
+"""The executor the nodes spin with (amb_model.node_main.make_executor): the events
+executor by default, and the failure mode it has that the nodes avoid. Its ``spin()``
+does not return after a callback raised; the nodes only call ``spin_once``, from which
+the exception surfaces at once, so a broken callback ends the node (exit 1, its trace in
+the log) instead of hanging it."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from amb_model.node_main import make_executor  # noqa: E402
+
+
+@pytest.fixture
+def context():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=1)  # no traffic: the node has no topics
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def test_the_default_is_the_events_executor_and_single_stays_available(monkeypatch, context):
+    from rclpy.executors import SingleThreadedExecutor
+
+    monkeypatch.delenv("AMB_EXECUTOR", raising=False)
+    # rclpy.experimental.EventsExecutor is a factory; the class is in its C++ module
+    assert type(make_executor(context=context)).__name__ == "EventsExecutor"
+    monkeypatch.setenv("AMB_EXECUTOR", "single")
+    assert isinstance(make_executor(context=context), SingleThreadedExecutor)
+    monkeypatch.setenv("AMB_EXECUTOR", "fast")
+    with pytest.raises(ValueError, match="AMB_EXECUTOR"):
+        make_executor()
+
+
+@pytest.mark.parametrize("kind", ["events", "single"])
+def test_a_callback_that_raises_surfaces_from_spin_once_at_once(kind, context):
+    node = rclpy.create_node("raiser", context=context)
+    calls = []
+
+    def boom() -> None:
+        calls.append(time.monotonic())
+        raise ValueError("boom in a callback")
+
+    node.create_timer(0.02, boom)
+    ex = make_executor(kind, context)
+    ex.add_node(node)
+    t0 = time.monotonic()
+    with pytest.raises(ValueError, match="boom in a callback"):
+        while time.monotonic() - t0 < 5.0:
+            ex.spin_once(timeout_sec=0.1)
+    assert len(calls) == 1  # the first failure ends the loop, nothing runs after it
+    node.destroy_node()
