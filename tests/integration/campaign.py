@@ -167,6 +167,7 @@ class Bench:
     def close(self) -> dict[str, int | None]:
         order = sorted(self.nodes, key=lambda n: not n.module.startswith("amb_model"))
         codes = {n.name: n.stop() for n in order}  # models first: their summary is the run's
+        self.spin_for(0.5)  # what was sent before the stop still reaches the recording
         self.probe.close()
         return codes
 

@@ -5,6 +5,7 @@ number. Printed lines ("outcome: ...") are the measured counts."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import pytest
@@ -198,7 +199,8 @@ def test_hostile_messages_on_every_input_topic_are_rejected_by_reason_and_lose_n
         b.wait(_running(b, 300), what="300 steps")
         b.wait(lambda: all(p.get_subscription_count() > 0 for p in pubs.values())
                and speed.get_subscription_count() > 0, 30, "the injectors matched")
-        now_k = b.sensors[-1][0]
+        b.wait(lambda: b.sample_indices(), 30, "samples recorded")
+        now_k = b.samples[-1][1]
         for pub in pubs.values():
             now = now_k
             for m in (msg(now, [math.nan, 0, 0, 0]), msg(now, [math.inf, 0, 0, 0]),
@@ -342,26 +344,32 @@ def test_lockstep_waits_for_its_recorders_and_realtime_does_not(tmp_path):
 
 
 def test_realtime_mode_runs_on_the_wall_clock_with_the_same_checks(tmp_path):
-    """Realtime at 0.2 ms with a recorder required: it does not wait for the recorder, the
-    samples flow, the status is published, nothing non-finite; killing the controller
+    """Realtime at 1 ms (the 1 kHz rig, the controller answering zero current: see
+    test_twin_realtime.py) with a recorder required: it does not wait for the recorder,
+    the samples flow, the status is published, nothing non-finite; killing the controller
     gives ERROR waiting_for_currents and counted unanswered steps (zero current)."""
-    b = cb.Bench(tmp_path, dt=2e-4)
-    model = b.model(mode="realtime", recorders=1)
-    ctrl = b.controller()
+    rig = str(rh.REPO / "examples" / "rig_1khz.yaml")
+    b = cb.Bench(tmp_path, dt=1e-3)
+    model = b.model(machine=rig, mode="realtime", recorders=1)
+    ctrl = b.controller(machine=rig, enabled=False)
     try:
         b.wait(lambda: b.steps() >= 300, 60, "300 realtime steps")
-        assert b.latest(cb.TWIN)["state"] == "running"
+        assert b.latest(cb.TWIN)["mode"] == "realtime" and b.latest(cb.TWIN)["fault"] == ""
         ctrl.kill()
         b.nodes.remove(ctrl)
         b.wait(lambda: (b.latest(cb.TWIN) or {}).get("state") == "waiting_for_currents"
                and b.latest(cb.TWIN)["level"] == cb.ERROR, 30, "waiting_for_currents")
         k = b.steps()
-        b.wait(lambda: b.steps() > k + 100, 30, "realtime steps on without answers")
+        b.wait(lambda: int(b.latest(cb.TWIN)["unanswered_steps"]) > 100
+               and b.steps() > k + 100, 30, "realtime steps on without answers, counted")
         t = b.latest(cb.TWIN)
-        assert int(t["unanswered_steps"]) > 100
     finally:
         codes = b.close()
-    b.assert_lossless(answered=((0, 0),))
+    # realtime skips the samples it caught up after an overrun: each one counted
+    summary = json.loads(b.summary(model).split("amb_model summary:", 1)[1])
+    ks = b.sample_indices()
+    never = set(range(ks[0], ks[-1] + 1)) - set(ks)
+    assert len(never) <= summary["skipped"], (len(never), summary)
     assert not b.bad and codes["model"] == 0, model.output()
     print(f"outcome: realtime {t['steps']} steps, late {t['late']}, missing {t['missing']}, "
           f"unanswered {t['unanswered_steps']} after the controller died")

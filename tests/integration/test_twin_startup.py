@@ -101,11 +101,13 @@ def test_a_dt_mismatch_between_model_and_controller_is_an_error(tmp_path):
     b.model()  # 1e-4 s
     b.controller(dt=2e-4)
     try:
-        b.wait(lambda: any(s["level"] == cb.ERROR and "dt mismatch" in s["message"]
-                           for s in b.statuses(cb.CTRL)), 60, "the dt mismatch ERROR")
-        st = next(s for s in b.statuses(cb.CTRL) if "dt mismatch" in s["message"])
-        assert ("dt mismatch: samples spaced 0.0001 s, this controller runs at dt 0.0002 s"
-                in st["message"])
+        spacing = "dt mismatch: samples spaced 0.0001 s, this controller runs at dt 0.0002 s"
+        declared = ("dt mismatch: the model reports dt 0.0001 s on /diagnostics, this "
+                    "controller runs at dt 0.0002 s")
+        for text in (spacing, declared):  # from the stamps, and from the model's status
+            b.wait(lambda text=text: any(s["level"] == cb.ERROR and text in s["message"]
+                                         for s in b.statuses(cb.CTRL)), 60, text)
+        st = next(s for s in b.statuses(cb.CTRL) if spacing in s["message"])
     finally:
         b.close()
     assert not b.bad

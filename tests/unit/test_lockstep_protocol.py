@@ -192,7 +192,7 @@ def test_realtime_holds_counts_late_and_missing_and_never_waits():
     assert p.on_currents(0, [], [2, 2, 2, 2]) == "late"
     np.testing.assert_array_equal(p.realtime_take(), [1, 1, 1, 1])  # zero-order hold
     assert p.late == 1 and p.missing == 1 and p.unanswered_steps == 0
-    assert p.round_trips == [0.0]  # the one accepted answer (the fake clock stood still)
+    assert p.round_trips == [pytest.approx(0.15)]  # the handshake answer, 0.15 s after sample 0
     p.realtime_sent()
     clock.t += 0.3
     np.testing.assert_array_equal(p.realtime_take(), [0, 0, 0, 0])  # wait acts as zero
@@ -251,14 +251,12 @@ def test_sample_gate_sorts_samples_and_checks_their_spacing():
     assert g.check(6 * DT_NS, [], [0, 0, 0, 0]) == "new" and g.dt_mismatch == 0
     assert g.check(11 * DT_NS, [], [0, 0, 0, 0]) == "new"  # a gap: 4 samples caught up
     assert g.check(12 * DT_NS, [], [0, 0, 0, 0]) == "new"
-    assert not g.gaps_only() and g.dt_mismatch == 0 and g.gaps == 4
-    assert g.check(17 * DT_NS, [], [0, 0, 0, 0]) == "new"  # only gaps in a window:
-    assert g.check(22 * DT_NS, [], [0, 0, 0, 0]) == "new"  # a model at 5 dt
-    assert g.gaps_only() and g.dt_mismatch == 2 and g.mismatch_ns == 5 * DT_NS
-    assert not g.gaps_only()  # an empty window is no evidence
-    assert g.check(23 * DT_NS + 1, [], [0, 0, 0, 0]) == "new"  # off the sample grid
-    assert g.dt_mismatch == 3
+    assert g.dt_mismatch == 0 and g.gaps == 4
+    assert g.check(17 * DT_NS, [], [0, 0, 0, 0]) == "new"  # gaps in a row: still gaps
+    assert g.dt_mismatch == 0 and g.gaps == 8
+    assert g.check(18 * DT_NS + 1, [], [0, 0, 0, 0]) == "new"  # off the sample grid
+    assert g.dt_mismatch == 1 and g.mismatch_ns == DT_NS + 1
     assert g.rejected == {"wrong_length": 1, "unknown_names": 1, "non_finite": 1,
                           "stale_stamp": 1}
     g.forget()  # watchdog: a restarted model starts at 0
-    assert g.check(0, [], [0, 0, 0, 0]) == "new" and g.samples == 8
+    assert g.check(0, [], [0, 0, 0, 0]) == "new" and g.samples == 7

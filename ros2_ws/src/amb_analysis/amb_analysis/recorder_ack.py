@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from rclpy.node import Node
@@ -38,10 +39,16 @@ class RecorderAck:
     (JSON) if given.
     """
 
-    def __init__(self, node: Node, name: str, summary_path: str = "") -> None:
+    def __init__(self, node: Node, name: str, summary_path: str = "",
+                 ready: Callable[[], bool] | None = None) -> None:
         if not name:
             raise ValueError("recorder name: must not be empty (it tells recorders apart)")
         self.node, self.name = node, name
+        # until ready() (e.g. the recorder has matched the controller's writer of the
+        # answers it also records) no sample is taken or acknowledged: the model holds
+        # its handshake sample, republishing it, so nothing is lost before the match
+        self.ready = ready
+        self._ready = ready is None
         self.ledger = SampleLedger()
         self.summary_path = summary_path
         self._pub = node.create_publisher(Header, ACK_TOPIC, ACK_QOS)
@@ -57,7 +64,12 @@ class RecorderAck:
 
     def offer_ns(self, stamp: int) -> bool:
         """As :meth:`offer`, for a stamp in integer nanoseconds. A repeat of the newest
-        acknowledged stamp (the handshake) is acknowledged again at once."""
+        acknowledged stamp (the handshake) is acknowledged again at once. Before
+        ``ready()`` nothing is taken (False)."""
+        if not self._ready:
+            self._ready = bool(self.ready())
+            if not self._ready:
+                return False
         if self.ledger.accept(stamp):
             return True
         if stamp == self.ledger.acked_ns:

@@ -55,13 +55,17 @@ class BagRecorder(Node):
             self.get_logger().error(f"refused: {problems[0]}")
             raise SystemExit(1)
         self.bag = BagFile(p["output"])
-        self.recorder = RecorderAck(self, str(p["recorder_name"]), str(p["summary_path"]))
         self.t_last = time.monotonic()
         self.malformed = 0
+        subs = {}
         for topic, msgtype in TOPICS.items():
             cls = MESSAGE_CLASSES[msgtype]
             cb = self._on_sample if topic == "/amb/sensors" else self._writer_for(topic)
-            self.create_subscription(cls, topic, cb, SENSOR_QOS, raw=True)
+            subs[topic] = self.create_subscription(cls, topic, cb, SENSOR_QOS, raw=True)
+        # the answers too: the first sample is taken once the controller's writer matched
+        answers = subs["/amb/currents"]
+        self.recorder = RecorderAck(self, str(p["recorder_name"]), str(p["summary_path"]),
+                                    ready=lambda: answers.get_publisher_count() > 0)
         self.get_logger().info(f"recording {len(TOPICS)} topics to {p['output']}")
 
     def _writer_for(self, topic: str):

@@ -55,6 +55,7 @@ PARAMETERS = {
     "allow_unstable": (False, "run a law whose sampled loop at dt is unstable"),
 }
 LIVE = {"gain_scale", "enabled", "watchdog_timeout", "status_period"}
+MODEL_STATUS = "amb_model: twin"  # the model's status on /diagnostics (its "dt" key)
 # ranges and read-only flags (amb_model.node_parameters): the machine and dt are fixed for
 # the node's life (dt must stay equal to the model's); a gain_scale above 10 is a typo
 LIMITS = {
@@ -160,6 +161,9 @@ class ControllerNode(Node):
         qos = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
         self._pub = self.create_publisher(JointState, "/amb/currents", qos)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        # the model's own dt (a model at a multiple of ours looks like one that skips)
+        self._model_dt: float | None = None
+        self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
         self.create_subscription(JointState, "/amb/sensors", self._on_sample, qos)
         self.create_service(SetBool, "~/enable", self._on_enable)
         self._timer = self.create_timer(self._period(), self._on_timer)
@@ -267,6 +271,18 @@ class ControllerNode(Node):
         self._answered_stamp = self.gate.last
         self._pub.publish(out)
 
+    def _on_diagnostics(self, arr: DiagnosticArray) -> None:
+        for st in arr.status:
+            if st.name == MODEL_STATUS:
+                for kv in st.values:
+                    if kv.key == "dt":
+                        try:
+                            v = float(kv.value)
+                        except ValueError:
+                            return
+                        self._model_dt = v if math.isfinite(v) and v > 0 else None
+                        return
+
     def _on_enable(self, request, response):
         if self.bank is None:
             response.success, response.message = False, f"not configured: {self.error}"
@@ -307,7 +323,10 @@ class ControllerNode(Node):
                 out.append((E, f"bearing {name}: |y| {r:.3g} m beyond the runaway bound "
                                f"{bd:.3g} m (no clearance given)"))
         g = self.gate
-        g.gaps_only()  # every spacing of this status period a gap: counted as mismatches
+        if self._model_dt is not None and not math.isclose(self._model_dt, self.bank.dt,
+                                                           rel_tol=1e-9):
+            out.append((E, f"dt mismatch: the model reports dt {self._model_dt:.6g} s on "
+                           f"/diagnostics, this controller runs at dt {self.bank.dt:.6g} s"))
         if g.dt_mismatch > self._mismatch_seen:
             out.append((E, f"dt mismatch: samples spaced {g.mismatch_ns * 1e-9:.6g} s, this "
                            f"controller runs at dt {self.bank.dt:.6g} s ({g.dt_mismatch} "

@@ -451,8 +451,8 @@ class SampleGate:
     :meth:`forget` (start, watchdog) any stamp is new. The spacing of consecutive new
     stamps is checked against dt: a whole multiple of dt is a gap (``gaps`` counts the
     samples a realtime model caught up without sending them), any other spacing counts in
-    ``dt_mismatch``, and so do the gaps of a window (:meth:`gaps_only`, once per status)
-    in which no spacing was dt (a model at a longer period)."""
+    ``dt_mismatch``. (A model at a whole multiple of dt looks like one that skips: the
+    controller node compares the dt the model reports on /diagnostics.)"""
 
     REASONS = ("wrong_length", "unknown_names", "non_finite", "stale_stamp")
 
@@ -463,24 +463,12 @@ class SampleGate:
         self.rejected = dict.fromkeys(self.REASONS, 0)
         self.samples = self.repeats = self.dt_mismatch = 0
         self.gaps = 0  # samples a realtime model stepped without sending (overruns)
-        self._spacings_dt = self._spacings_gap = 0  # since the last gaps_only()
         self.last: int | None = None
         self.spacing_ns: int | None = None  # spacing of the last two new stamps
         self.mismatch_ns: int | None = None  # the last spacing that differed from dt
 
     def forget(self) -> None:
         self.last = None
-
-    def gaps_only(self) -> bool:
-        """True when every spacing since the last call was a whole multiple of dt, none
-        dt itself: a model at a longer period, not one that caught up; then counted in
-        ``dt_mismatch``. Resets the window."""
-        only = self._spacings_gap > 0 and self._spacings_dt == 0
-        if only:
-            self.dt_mismatch += self._spacings_gap
-            self.mismatch_ns = self.spacing_ns
-        self._spacings_dt = self._spacings_gap = 0
-        return only
 
     @property
     def rejected_total(self) -> int:
@@ -503,12 +491,10 @@ class SampleGate:
             m, r = divmod(self.spacing_ns, self.dt_ns) if self.dt_ns else (0, 1)
             if r == 0 and m > 1:  # a realtime model caught up a stall
                 self.gaps += m - 1
-                self._spacings_gap += 1
             elif self.spacing_ns != self.dt_ns:  # off the sample grid
                 self.dt_mismatch += 1
                 self.mismatch_ns = self.spacing_ns
-            else:
-                self._spacings_dt += 1
+
         self.last = stamp
         self.samples += 1
         return "new"
