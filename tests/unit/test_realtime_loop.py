@@ -33,9 +33,10 @@ DT_NS = 100_000
 
 
 class World:
-    """Fake monotonic time [ns] and a queue of messages with arrival times. ``spin(t)``
-    delivers the next arrival within t (and moves the clock to it) or sleeps t plus the
-    oversleep ``late(t)``; ``spin(0)`` delivers what is due or lets 1 µs pass."""
+    """Fake monotonic time [ns] and a queue of messages with arrival times. ``sleep(t)``
+    lets t plus the oversleep pass (delivering nothing); ``spin(t)`` delivers the next
+    arrival within t (and moves the clock to it), ``spin(0)`` what is due or lets 1 µs
+    pass. ``stall_at``: wake-up number -> extra ns (a stalled host)."""
 
     def __init__(self, oversleep=lambda: 0) -> None:
         self.t = 10**12
@@ -52,6 +53,12 @@ class World:
         self.n += 1
         heapq.heappush(self.queue, (at, self.n, handler))
 
+    def sleep(self, seconds: float) -> None:
+        """A sleep: time passes (plus the oversleep), nothing is delivered."""
+        self.wakeups += 1
+        self.t += round(seconds * 1e9) + self.oversleep()
+        self.t += self.stall_at.pop(self.wakeups, 0)
+
     def spin(self, timeout: float) -> None:
         self.wakeups += 1
         end = self.t + round(timeout * 1e9)
@@ -66,7 +73,8 @@ class World:
 
 def loop_alone(world: World, **kw) -> tuple[DeadlineLoop, list[int]]:
     ticks: list[int] = []
-    loop = DeadlineLoop(DT, ticks.append, world.spin, clock=world.clock, **kw)
+    loop = DeadlineLoop(DT, ticks.append, world.spin, clock=world.clock, sleep=world.sleep,
+                        **kw)
     loop.start()
     return loop, ticks
 
@@ -154,7 +162,7 @@ def realtime_run(machine: Machine, latency_ns, n_ticks: int, stall: dict | None 
             twin.step(proto.realtime_take())
         publish()
 
-    loop = DeadlineLoop(DT, tick, world.spin, clock=world.clock)
+    loop = DeadlineLoop(DT, tick, world.spin, clock=world.clock, sleep=world.sleep)
     assert proto.realtime_start(True) == "publish"  # the handshake, as the node does it
     publish(sent=False)
     while proto.realtime_start(True) != "start":
@@ -242,11 +250,13 @@ def test_step_times_leave_the_twin_alone():
 
 
 def test_the_1khz_rig_is_as_damped_as_its_file_says():
-    """examples/rig_1khz.yaml claims a least damping ratio of 0.23 at 1 ms and 0.34 at
-    0.2 ms with the realtime delay."""
+    """examples/rig_1khz.yaml claims a least damping ratio of 0.24, 0.16 and 0.14 at 1 ms
+    with 1, 2 and 3 samples of delay (the realtime one, and answers that miss their tick),
+    and 0.37 at 0.2 ms with 1."""
     m = Machine.from_yaml(REPO / "examples" / "rig_1khz.yaml")
-    for dt, zeta in ((1e-3, 0.23), (2e-4, 0.34)):
-        s = discrete_eigenvalues(m, 0.0, dt, mode="realtime")
+    for dt, extra, zeta in ((1e-3, 0, 0.24), (1e-3, 1, 0.16), (1e-3, 2, 0.14),
+                            (2e-4, 0, 0.37)):
+        s = discrete_eigenvalues(m, 0.0, dt, delay_steps=extra, mode="realtime")
         s = s[np.isfinite(s)]
         assert s.real.max() < 0
         osc = s[np.abs(s.imag) > 1.0]

@@ -14,9 +14,10 @@ fraction of ticks whose answer was not in by the deadline, and whether this dt c
 held on this machine (step time + round trip; :func:`amb_model.model_node.realtime_budget`).
 
 Targets (printed, never asserted: realtime on a shared machine is a measurement) are
-those of ``docs/twin_contract.md`` ("Realtime"). Exit 0 when the loop ran (whether it
-held the targets or not, as printed), 1 when a node died, the model faulted or no samples
-came, 2 for a bad machine file.
+those of ``docs/twin_contract.md`` ("Realtime"). Exit 0 when the loop ran, whether it held
+the targets or not and even when the model faulted (a loop whose answers miss their ticks
+can run away: that is the measurement, printed as such); 1 when a node died or no sample
+came; 2 for a bad machine file.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import numpy as np
 from amb_model.machine import Machine, MachineError
 
 from . import supervisor
+from .bag_file import header_stamp_ns
 
 MODEL_STATUS = "amb_model: twin"
 # What "holds real time" means here (docs/twin_contract.md, "Realtime")
@@ -58,6 +60,7 @@ class RealtimeResult:
     interval_p99_us: float = 0.0
     interval_max_us: float = 0.0
     model: dict = field(default_factory=dict)
+    fault: str = ""  # the model's fault, if the loop ran away (answers too late, here)
     problems: list[str] = field(default_factory=list)
 
     @property
@@ -65,7 +68,8 @@ class RealtimeResult:
         """Each target: met or not."""
         dt_us = self.dt * 1e6
         late = float(self.model.get("late_fraction", 1.0))
-        return {"rate": bool(self.rate >= TARGETS["rate_fraction"] / self.dt),
+        return {"no fault": not self.fault,
+                "rate": bool(self.rate >= TARGETS["rate_fraction"] / self.dt),
                 "drift": bool(abs(self.drift_ticks) <= TARGETS["drift_ticks"]),
                 "jitter": bool(self.interval_p99_us - dt_us
                                <= TARGETS["interval_p99_over_dt_us"]),
@@ -93,6 +97,10 @@ class RealtimeResult:
                 f"{float(m.get('round_trip_p99_us', 0)):.0f} us, step p99 "
                 f"{float(m.get('step_p99_us', 0)):.0f} us -> smallest dt that holds ~"
                 f"{float(m.get('realtime_min_dt', 0)) * 1e3:.2g} ms")
+        if self.fault:
+            out.append(f"  the model FAULTED: {self.fault} - the loop was not held at this dt "
+                       "here (a realtime answer that misses its tick is held over, and the "
+                       "extra delay destabilised it); the numbers above are up to the fault")
         out += [f"  problem: {p}" for p in self.problems]
         return out
 
@@ -107,7 +115,7 @@ class Probe:
     def __init__(self) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.experimental import EventsExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rclpy.signals import SignalHandlerOptions
         from sensor_msgs.msg import JointState
@@ -116,19 +124,20 @@ class Probe:
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node("amb_realtime_probe", context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = EventsExecutor(context=self.context)  # spin_once only
         self.executor.add_node(self.node)
         self.arrivals: list[tuple[int, int]] = []  # (monotonic ns, stamp ns)
         self.status: dict[str, str] = {}
         self.faults: list[str] = []
+        # raw: the stamp is read from the serialized header (the probe shares the two
+        # cores with the pair it measures; deserializing every sample costs them time)
         self.node.create_subscription(
             JointState, "/amb/sensors", self._on_sample,
-            QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE))
+            QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE), raw=True)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
 
-    def _on_sample(self, msg) -> None:
-        st = msg.header.stamp
-        self.arrivals.append((time.monotonic_ns(), st.sec * 1_000_000_000 + st.nanosec))
+    def _on_sample(self, data: bytes) -> None:
+        self.arrivals.append((time.monotonic_ns(), header_stamp_ns(data)))
 
     def _on_diag(self, arr) -> None:
         for s in arr.status:
@@ -201,8 +210,8 @@ def measure(machine_path: Path, seconds: float, dt: float | None = None,
         for k, v in analyse(window, dt).items():
             setattr(res, k, v)
         res.model = dict(probe.status)
-        if probe.faults:
-            res.problems.append(f"model fault: {probe.faults[0]}")
+        if probe.faults:  # measured, not a failure of the run: the loop did not hold
+            res.fault = probe.faults[0]
         dead = supervisor.first_exited(nodes)
         if dead is not None:
             res.problems.append(f"{dead.name} exited with {dead.returncode} during the run")
@@ -242,7 +251,10 @@ def main(argv: list[str] | None = None) -> int:
     if res.problems:
         print("realtime run: FAILED: " + "; ".join(res.problems))
         return 1
-    print("realtime run: OK (ran; the targets above are measured, not required)")
+    held = all(res.holds.values())
+    print("realtime run: OK (" + ("real time held" if held else
+                                  "ran; real time NOT held on this host, as measured above")
+          + ")")
     return 0
 
 

@@ -164,7 +164,11 @@ class ControllerNode(Node):
         # the model's own dt (a model at a multiple of ours looks like one that skips)
         self._model_dt: float | None = None
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
-        self.create_subscription(JointState, "/amb/sensors", self._on_sample, qos)
+        # only the newest sample is worth an answer: lockstep never has more than one out,
+        # and a realtime model has moved on from any older one (answering a backlog in
+        # order would make every answer late for good)
+        newest = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+        self.create_subscription(JointState, "/amb/sensors", self._on_sample, newest)
         self.create_service(SetBool, "~/enable", self._on_enable)
         self._timer = self.create_timer(self._period(), self._on_timer)
         self.add_on_set_parameters_callback(self._on_set_parameters)

@@ -204,8 +204,12 @@ class ModelNode(Node):
         self._clock_pub = self.create_publisher(Clock, "/clock", 10)
         self._speed_pub = self.create_publisher(Float64, "/amb/speed", 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        # realtime needs the newest answer only: a backlog taken one per tick would keep
+        # every answer late for good (mode is read-only, so this holds for the node's life)
+        answers = (QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+                   if self.p.get("mode") == "realtime" else qos)
         self._currents_sub = self.create_subscription(JointState, "/amb/currents",
-                                                      self._on_currents, qos)
+                                                      self._on_currents, answers)
         self.create_subscription(Header, "/amb/recorder_ack", self._on_ack,
                                  QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
         self.create_subscription(Float64, "/amb/speed_command", self._on_speed_command, 10)
@@ -436,7 +440,11 @@ class ModelNode(Node):
         for _ in range(n):
             if proto.state == "fault" or proto.done:
                 return
+            t = time.perf_counter_ns()
             self._step(proto.realtime_take())
+            self._step_ns.append(time.perf_counter_ns() - t)  # the budget uses the run's
+        if len(self._step_ns) > 4000:
+            del self._step_ns[:2000]
         if proto.state != "fault" and self._publish_sample():
             proto.realtime_sent()
 
@@ -524,7 +532,8 @@ class ModelNode(Node):
         late = percentiles_us(st.take_lateness())
         proto = self.proto
         ticks = max(proto.steps - proto.skipped, 1)
-        budget = realtime_budget(self.twin.dt, self._step_ns, proto.round_trips[-2000:])
+        budget = realtime_budget(self.twin.dt, self._step_ns[-2000:],
+                                 proto.round_trips[-2000:])
         return {"ticks": st.ticks, "overruns": st.overruns, "lost_ticks": st.lost_ticks,
                 "drift_ticks": round(loop.drift_ticks(), 3),
                 "lateness_p50_us": late.get("p50", 0.0), "lateness_p99_us": late.get("p99", 0.0),

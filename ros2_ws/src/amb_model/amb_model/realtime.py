@@ -2,9 +2,11 @@
 
 Tick k falls due at the deadline ``t_k = t_0 + k dt`` of one monotonic clock [ns], never
 after a relative sleep, so the sample clock cannot drift from the wall clock. Between
-deadlines the loop hands the time to ``spin`` (the executor: currents arrive there),
-up to ``busy`` before the deadline (0.3 ms, at most a quarter of dt), and polls with
-``spin(0)`` for the rest: waking from a sleep takes longer than that here.
+deadlines the loop sleeps (``time.sleep``) until ``busy`` before the deadline (0.3 ms, at
+most a quarter of dt), then polls the executor with ``spin(0)`` until the deadline: what
+arrived meanwhile (the controller's answer) is taken then. Measured here: ``time.sleep``
+overshoots by about 0.1 ms (p99 0.2 ms), an executor's ``spin_once(timeout)`` by 0.3 ms
+(p99 2 ms), so the loop never sleeps in the executor.
 
 The computation delay: a digital controller's answer to sample k cannot act before the
 next tick. The realtime model therefore applies the current computed from sample k at
@@ -118,10 +120,10 @@ class TickStats:
 
 class DeadlineLoop:
     """The realtime loop of one model. ``dt`` [s]; ``tick(n)`` steps n samples and
-    publishes the newest (n > 1 after an overrun); ``spin(timeout_s)`` processes what
-    arrives for at most ``timeout_s``; ``clock`` monotonic [ns]; ``busy`` [s] before a
-    deadline is polled instead of slept (at most dt / 4); ``max_catch_up`` [ticks] (0: 1 s
-    worth).
+    publishes the newest (n > 1 after an overrun); ``spin(0)`` processes what has
+    arrived; ``clock`` monotonic [ns]; ``sleep(s)``; ``busy`` [s] before a deadline is
+    polled instead of slept (at most dt / 4); ``max_catch_up`` [ticks] (0: 1 s worth);
+    ``max_sleep`` [s] the longest single sleep.
 
     :meth:`start` anchors tick 0 at now (the caller has just published sample 0);
     :meth:`run_once` then does one slice of the loop and returns what it did."""
@@ -129,11 +131,13 @@ class DeadlineLoop:
     def __init__(self, dt: float, tick: Callable[[int], None],
                  spin: Callable[[float], None], *,
                  clock: Callable[[], int] = time.monotonic_ns, busy: float = 3e-4,
-                 max_catch_up: int = 0) -> None:
+                 max_catch_up: int = 0, sleep: Callable[[float], None] = time.sleep,
+                 max_sleep: float = 0.01) -> None:
         self.dt_ns = round(float(dt) * 1e9)
         if self.dt_ns < 1:
             raise ValueError(f"dt: must be at least 1 ns, got {dt!r}")
-        self.tick, self.spin, self.clock = tick, spin, clock
+        self.tick, self.spin, self.clock, self.sleep = tick, spin, clock, sleep
+        self.max_sleep_ns = round(max_sleep * 1e9)  # the caller's status stays timely
         # polling costs a core: never more than a quarter of the period
         self.busy_ns = max(0, min(round(busy * 1e9), self.dt_ns // 4))
         self.max_catch_up = int(max_catch_up) or max(1, round(1e9 / self.dt_ns))
@@ -166,13 +170,13 @@ class DeadlineLoop:
         return (now - self._anchor0) / self.dt_ns - stepped
 
     def run_once(self) -> str:
-        """``"spin"`` (slept in the executor), ``"poll"`` (inside the busy window) or
-        ``"tick"`` (stepped the ticks due)."""
+        """``"sleep"`` (before the busy window, at most ``max_sleep``), ``"poll"``
+        (``spin(0)`` inside it) or ``"tick"`` (stepped the ticks due)."""
         now = self.clock()
         wait = self.next_deadline() - now
         if wait > self.busy_ns:
-            self.spin((wait - self.busy_ns) * 1e-9)
-            return "spin"
+            self.sleep(min(wait - self.busy_ns, self.max_sleep_ns) * 1e-9)
+            return "sleep"
         if wait > 0:
             self.spin(0.0)
             return "poll"
