@@ -7,7 +7,7 @@ depends on how fast this host turns an answer round, which is measured, not asse
 0.3 s, a forced overrun. Whatever the host does, the model must keep time (its drift at
 every status within one tick of the lost ticks), the stall must be caught up and counted
 (every sample the probe never received is a sample the model counted as skipped, and the
-controller saw exactly those gaps, not a dt mismatch), and nothing faults. The
+controller counts the stall's gaps, not a dt mismatch), and nothing faults. The
 held-current rule is checked on the same loop code with a fake clock in
 tests/unit/test_realtime_loop.py."""
 
@@ -57,9 +57,10 @@ def test_realtime_keeps_time_counts_every_overrun_and_catches_a_stall_up(tmp_pat
     ks = b.sample_indices()
     never = sorted(set(range(ks[0], ks[-1] + 1)) - set(ks))
     assert ks[0] == 0 and len(never) <= summary["skipped"], (len(never), summary)
+    # the controller takes only the newest sample: it sees the skipped ones as gaps, and
+    # any it was too slow to take too; never a dt mismatch
     ctrl = b.latest(cb.CTRL)
-    assert 0 < int(ctrl["gaps"]) <= summary["skipped"], (ctrl, summary)
-    assert ctrl["dt_mismatch"] == "0", ctrl  # gaps, not a controller at the wrong dt
+    assert int(ctrl["gaps"]) >= 250 and ctrl["dt_mismatch"] == "0", ctrl
     print(f"outcome: {summary['steps']} steps, {last['overruns']} overruns, "
           f"{summary['skipped']} samples skipped ({len(never)} gaps seen by the probe), "
           f"drift {last['drift_ticks']} ticks, tick lateness p99 {last['lateness_p99_us']} us,"

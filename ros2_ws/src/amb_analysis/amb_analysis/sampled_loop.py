@@ -106,5 +106,5 @@ def discrete_eigenvalues(machine: Machine, speed: float, dt: float, delay_steps:
     :data:`amb_model.realtime.COMPUTATION_DELAY`), so the loop is the one the realtime
     model runs. For many speeds at one period, build a :class:`SampledLoop` once instead.
     """
-    delay = int(delay_steps) + computation_delay(mode)
+    delay = arguments.count("delay_steps", delay_steps) + computation_delay(mode)
     return SampledLoop(machine, dt, delay, method).eigenvalues(speed)

@@ -164,11 +164,9 @@ class ControllerNode(Node):
         # the model's own dt (a model at a multiple of ours looks like one that skips)
         self._model_dt: float | None = None
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
-        # only the newest sample is worth an answer: lockstep never has more than one out,
-        # and a realtime model has moved on from any older one (answering a backlog in
-        # order would make every answer late for good)
-        newest = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
-        self.create_subscription(JointState, "/amb/sensors", self._on_sample, newest)
+        self._samples = self.create_subscription(JointState, "/amb/sensors", self._on_sample,
+                                                 qos)
+        self._newest_only = False
         self.create_service(SetBool, "~/enable", self._on_enable)
         self._timer = self.create_timer(self._period(), self._on_timer)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -277,15 +275,29 @@ class ControllerNode(Node):
 
     def _on_diagnostics(self, arr: DiagnosticArray) -> None:
         for st in arr.status:
-            if st.name == MODEL_STATUS:
-                for kv in st.values:
-                    if kv.key == "dt":
-                        try:
-                            v = float(kv.value)
-                        except ValueError:
-                            return
-                        self._model_dt = v if math.isfinite(v) and v > 0 else None
-                        return
+            if st.name != MODEL_STATUS:
+                continue
+            values = {kv.key: kv.value for kv in st.values}
+            try:
+                v = float(values.get("dt", "nan"))
+                self._model_dt = v if math.isfinite(v) and v > 0 else None
+            except ValueError:
+                self._model_dt = None
+            if values.get("mode") == "realtime" and not self._newest_only:
+                self._take_newest_only()
+            return
+
+    def _take_newest_only(self) -> None:
+        """Against a realtime model only the newest sample is worth an answer: the model
+        has moved on from any older one, and a backlog answered in order would make every
+        answer late for good. The samples are then read at depth 1 (lockstep keeps the
+        deep queue: one sample is out at a time, and a burst of bad ones is counted)."""
+        self.destroy_subscription(self._samples)
+        self._samples = self.create_subscription(
+            JointState, "/amb/sensors", self._on_sample,
+            QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
+        self._newest_only = True
+        self.get_logger().info("the model runs realtime: answering the newest sample only")
 
     def _on_enable(self, request, response):
         if self.bank is None:
