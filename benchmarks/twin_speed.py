@@ -177,6 +177,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  lockstep {rate:.0f} steps/s = {rate / pp['single']:.2f} x ping-pong "
           f"{pp['single']:.0f}/s (events-executor pong {pp['events']:.0f}/s)")
     for r in results:
+        if r.samples < 2:
+            print(f"  realtime {1 / r.dt:.0f} Hz: no samples in the window"
+                  + (f" (model fault: {r.fault})" if r.fault else ""))
+            continue
         print(f"  realtime {1 / r.dt:.0f} Hz: {r.rate:.1f}/s, drift {r.drift_ticks:+.2f}, "
               f"p99 interval {r.interval_p99_us:.0f} us, late "
               f"{100 * float(r.model.get('late_fraction', 'nan')):.2f} %, overruns "

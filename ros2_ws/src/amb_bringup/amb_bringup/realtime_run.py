@@ -65,9 +65,12 @@ class RealtimeResult:
 
     @property
     def holds(self) -> dict[str, bool]:
-        """Each target: met or not."""
+        """Each target: met or not (none is met by a window without samples)."""
         dt_us = self.dt * 1e6
         late = float(self.model.get("late_fraction", 1.0))
+        if self.samples < 2:
+            return dict.fromkeys(("no fault", "rate", "drift", "jitter", "late currents"),
+                                 False)
         return {"no fault": not self.fault,
                 "rate": bool(self.rate >= TARGETS["rate_fraction"] / self.dt),
                 "drift": bool(abs(self.drift_ticks) <= TARGETS["drift_ticks"]),
@@ -82,12 +85,15 @@ class RealtimeResult:
                    "did NOT hold real time (" + ", ".join(k for k, v in holds.items() if not v)
                    + " off target)")
         out = [f"realtime {self.machine} at dt {self.dt * 1e3:g} ms ({1 / self.dt:.0f} Hz), "
-               f"{self.seconds:.1f} s wall: {verdict}",
-               f"  rate {self.rate:.1f} samples/s of {1 / self.dt:.0f}; drift "
-               f"{self.drift_ticks:+.2f} ticks; {self.skipped} samples never sent",
-               f"  arrival intervals p50 {self.interval_p50_us:.0f} us, p99 "
-               f"{self.interval_p99_us:.0f} us, max {self.interval_max_us:.0f} us "
-               f"(dt {self.dt * 1e6:.0f} us)"]
+               f"{self.seconds:.1f} s wall: {verdict}"]
+        if self.samples >= 2:
+            out += [f"  rate {self.rate:.1f} samples/s of {1 / self.dt:.0f}; drift "
+                    f"{self.drift_ticks:+.2f} ticks; {self.skipped} samples never sent",
+                    f"  arrival intervals p50 {self.interval_p50_us:.0f} us, p99 "
+                    f"{self.interval_p99_us:.0f} us, max {self.interval_max_us:.0f} us "
+                    f"(dt {self.dt * 1e6:.0f} us)"]
+        else:
+            out.append("  no samples in the measured window: rate, drift and jitter unknown")
         if m:
             out.append(
                 f"  model: overruns {m.get('overruns')}, skipped {m.get('skipped')}, lost "
