@@ -63,6 +63,6 @@ def test_realtime_keeps_time_counts_every_overrun_and_catches_a_stall_up(tmp_pat
     assert int(ctrl["gaps"]) >= 250 and ctrl["dt_mismatch"] == "0", ctrl
     print(f"outcome: {summary['steps']} steps, {last['overruns']} overruns, "
           f"{summary['skipped']} samples skipped ({len(never)} gaps seen by the probe), "
-          f"drift {last['drift_ticks']} ticks, tick lateness p99 {last['lateness_p99_us']} us,"
+          f"drift {last['drift_ticks']} ticks, tick lateness p99 {last.get('lateness_p99_us')} us,"
           f" late answers {float(last['late_fraction']):.4f}, realtime_holds "
           f"{last['realtime_holds']} (smallest dt ~{float(last['realtime_min_dt']):.2g} s)")

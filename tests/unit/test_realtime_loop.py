@@ -238,6 +238,10 @@ def test_the_budget_says_whether_dt_holds_from_step_and_round_trip_percentiles()
     assert not realtime_budget(4e-4, steps, rts)["realtime_holds"]
     alone = realtime_budget(1e-4, steps, [])  # before the controller answers: the step only
     assert not alone["round_trip_measured"] and alone["realtime_holds"]
+    assert "round_trip_p99_us" not in alone  # not measured: no number made up
+    # nothing measured: no verdict that it holds
+    assert realtime_budget(1e-3, [], []) == {"realtime_holds": False, "realtime_min_dt": 0.0,
+                                             "round_trip_measured": False}
     assert alone["realtime_min_dt"] == pytest.approx(1.25 * p99 * 1e-6, rel=1e-12)
 
 

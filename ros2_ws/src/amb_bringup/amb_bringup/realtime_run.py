@@ -95,14 +95,20 @@ class RealtimeResult:
         else:
             out.append("  no samples in the measured window: rate, drift and jitter unknown")
         if m:
+            def num(key: str, fmt: str, scale: float = 1.0) -> str:
+                try:  # a key the model did not report (no tick in its last period)
+                    return format(float(m[key]) * scale, fmt)
+                except (KeyError, ValueError):
+                    return "n/a"
+
             out.append(
                 f"  model: overruns {m.get('overruns')}, skipped {m.get('skipped')}, lost "
                 f"ticks {m.get('lost_ticks')}, tick lateness p99 "
-                f"{float(m.get('lateness_p99_us', 0)):.0f} us, late currents "
-                f"{100 * float(m.get('late_fraction', 0)):.2f} %, round trip p99 "
-                f"{float(m.get('round_trip_p99_us', 0)):.0f} us, step p99 "
-                f"{float(m.get('step_p99_us', 0)):.0f} us -> smallest dt that holds ~"
-                f"{float(m.get('realtime_min_dt', 0)) * 1e3:.2g} ms")
+                f"{num('lateness_p99_us', '.0f')} us, late currents "
+                f"{num('late_fraction', '.2f', 100)} %, round trip p99 "
+                f"{num('round_trip_p99_us', '.0f')} us, step p99 "
+                f"{num('step_p99_us', '.0f')} us -> smallest dt that holds ~"
+                f"{num('realtime_min_dt', '.2g', 1e3)} ms")
         if self.fault:
             out.append(f"  the model FAULTED: {self.fault} - the loop was not held at this dt "
                        "here (a realtime answer that misses its tick is held over, and the "

@@ -273,8 +273,9 @@ class ModelNode(Node):
         if p["mode"] == "realtime":
             b = realtime_budget(twin.dt, self._step_ns, [])
             self.get_logger().info(
-                f"realtime: a step takes {b['step_p99_us']:.0f} us (p99) of the {twin.dt * 1e6:.0f}"
-                " us period; the round trip is measured once the controller answers")
+                f"realtime: a step takes {b.get('step_p99_us', 0.0):.0f} us (p99) of the "
+                f"{twin.dt * 1e6:.0f} us period; the round trip is measured once the "
+                "controller answers")
         try:
             self._stable, self._verdict = startup_verdict(
                 machine, twin.dt, twin.delay, [twin.speed, twin.target_speed])
@@ -534,24 +535,27 @@ class ModelNode(Node):
         ticks = max(proto.steps - proto.skipped, 1)
         budget = realtime_budget(self.twin.dt, self._step_ns[-2000:],
                                  proto.round_trips[-2000:])
+        # no tick in the period (a fault, the end): no lateness keys rather than made-up 0s
+        lateness = {f"lateness_{k}_us": v for k, v in late.items()}
         return {"ticks": st.ticks, "overruns": st.overruns, "lost_ticks": st.lost_ticks,
-                "drift_ticks": round(loop.drift_ticks(), 3),
-                "lateness_p50_us": late.get("p50", 0.0), "lateness_p99_us": late.get("p99", 0.0),
-                "lateness_max_us": late.get("max", 0.0),
+                "drift_ticks": round(loop.drift_ticks(), 3), **lateness,
                 "late_fraction": proto.missing / ticks,
                 "computation_delay": computation_delay("realtime"), **budget}
 
     def _realtime_status(self, level: int, text: str, v: dict) -> tuple[int, str]:
         """Add the realtime verdict to the status: WARN when dt cannot be held here
         (measured round trip) or ticks were lost."""
+        p99 = v.get("lateness_p99_us")
         rt = (f"realtime: overruns {v['overruns']}, skipped {self.proto.skipped}, lost "
               f"{v['lost_ticks']}, drift {v['drift_ticks']:.2f} ticks, lateness p99 "
-              f"{v['lateness_p99_us']:.0f} us, late answers {100 * v['late_fraction']:.2f} %")
+              + ("n/a (no tick this period)" if p99 is None else f"{p99:.0f} us")
+              + f", late answers {100 * v['late_fraction']:.2f} %")
         if v["round_trip_measured"] and not v["realtime_holds"]:
             level = max(level, WARN)
             rt += (f"; dt {self.twin.dt:g} s cannot be held here (step p99 "
-                   f"{v['step_p99_us']:.0f} us + round trip p99 {v['round_trip_p99_us']:.0f} us;"
-                   f" smallest dt that holds ~{v['realtime_min_dt']:.2g} s)")
+                   f"{v.get('step_p99_us', 0.0):.0f} us + round trip p99 "
+                   f"{v['round_trip_p99_us']:.0f} us; smallest dt that holds "
+                   f"~{v['realtime_min_dt']:.2g} s)")
         if v["lost_ticks"]:
             level = max(level, WARN)
         return level, f"{text}; {rt}"

@@ -26,7 +26,6 @@ exactly that many ticks (``drift_ticks``).
 from __future__ import annotations
 
 import copy
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -84,10 +83,14 @@ def realtime_budget(dt: float, step_ns: list[int], round_trip_s: list[float]) ->
     rt = percentiles_us([r * 1e9 for r in round_trip_s])
     need_us = st.get("p99", 0.0) + rt.get("p99", 0.0)
     min_dt = 1.25 * need_us * 1e-6
-    return {"realtime_holds": min_dt <= dt, "realtime_min_dt": min_dt,
-            "round_trip_measured": bool(rt), "step_p99_us": st.get("p99", math.nan),
-            "round_trip_p50_us": rt.get("p50", math.nan),
-            "round_trip_p99_us": rt.get("p99", math.nan)}
+    out = {"realtime_holds": bool(st) and min_dt <= dt, "realtime_min_dt": min_dt,
+           "round_trip_measured": bool(rt)}
+    # only what was measured: no made-up number for what was not
+    if st:
+        out["step_p99_us"] = st["p99"]
+    if rt:
+        out["round_trip_p50_us"], out["round_trip_p99_us"] = rt["p50"], rt["p99"]
+    return out
 
 
 @dataclass
