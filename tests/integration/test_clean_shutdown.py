@@ -3,7 +3,8 @@ exits 0, AMB_SHUTDOWN_STOPS times each (default 6; `make fuzz` runs 50).
 
 The model and controller are stopped as running pairs (lockstep stepping, answers in
 flight), in random order; the analysis node and the orbit viewer alone. Processes start
-in parallel batches; a node counts as up once its /rosout publisher is discovered."""
+in parallel batches; a node counts as up once its /rosout publisher is discovered (and, for
+the model and the controller, once it has logged its first line)."""
 
 from __future__ import annotations
 
@@ -53,8 +54,16 @@ def test_every_node_exits_0_on_sigint_every_time(tmp_path, kind):
                 groups.append(_group(kind, wd, rh.ros_env(wd, dom)))
             procs = [p for g in groups for p in g]
             need, node = len(procs) + 1, probe.node
-            probe.spin_until(lambda n=node, k=need: n.count_publishers("/rosout") >= k,
-                             240, f"{len(procs)} nodes up", watch=tuple(procs))
+
+            logs = tuple(procs) if kind == "twin" else ()  # the twin's nodes log at start
+
+            def up(n=node, k=need, ps=logs) -> bool:
+                # discovered, and each twin node has logged (its SIGINT handler is in place
+                # by then: a SIGINT during the imports is the start-up gap, not the shutdown)
+                return n.count_publishers("/rosout") >= k and all(
+                    "[INFO]" in p.output() for p in ps)
+
+            probe.spin_until(up, 240, f"{len(procs)} nodes up", watch=tuple(procs))
             for g in groups:  # each group at its own random moment, while it runs
                 t_stop = time.monotonic() + rng.uniform(0.0, 0.4)
                 probe.spin_until(lambda t=t_stop: time.monotonic() >= t, 5.0)

@@ -365,11 +365,9 @@ def test_realtime_mode_runs_on_the_wall_clock_with_the_same_checks(tmp_path):
         t = b.latest(cb.TWIN)
     finally:
         codes = b.close()
-    # realtime skips the samples it caught up after an overrun: each one counted
+    # realtime never waits for a reader (a slow one may miss samples): the model's count
     summary = json.loads(b.summary(model).split("amb_model summary:", 1)[1])
-    ks = b.sample_indices()
-    never = set(range(ks[0], ks[-1] + 1)) - set(ks)
-    assert len(never) <= summary["skipped"], (len(never), summary)
+    assert summary["unanswered_steps"] >= int(t["unanswered_steps"]) > 100
     assert not b.bad and codes["model"] == 0, model.output()
     print(f"outcome: realtime {t['steps']} steps, late {t['late']}, missing {t['missing']}, "
           f"unanswered {t['unanswered_steps']} after the controller died")

@@ -6,8 +6,8 @@ depends on how fast this host turns an answer round, which is measured, not asse
 ``make demo``'s realtime leg shows it). In the middle the model is frozen (SIGSTOP) for
 0.3 s, a forced overrun. Whatever the host does, the model must keep time (its drift at
 every status within one tick of the lost ticks), the stall must be caught up and counted
-(every sample the probe never received is a sample the model counted as skipped, and the
-controller counts the stall's gaps, not a dt mismatch), and nothing faults. The
+(the model's own counts, and the controller counts the stall's gaps, not a dt mismatch),
+and nothing faults. The
 held-current rule is checked on the same loop code with a fake clock in
 tests/unit/test_realtime_loop.py."""
 
@@ -52,17 +52,15 @@ def test_realtime_keeps_time_counts_every_overrun_and_catches_a_stall_up(tmp_pat
         codes = b.close()
     assert codes["model"] == 0 and not b.bad, model.output()[-2000:]
     summary = json.loads(b.summary(model).split("amb_model summary:", 1)[1])
-    # every sample a reader never got is one the model counted as skipped (the readers
-    # lag the model by different amounts at the stop: no equality between them)
-    ks = b.sample_indices()
-    never = sorted(set(range(ks[0], ks[-1] + 1)) - set(ks))
-    assert ks[0] == 0 and len(never) <= summary["skipped"], (len(never), summary)
+    # (a realtime model never waits for a reader: a reader slower than it loses samples
+    # from the writer's history, so what the probe missed is not asserted)
+    assert summary["skipped"] >= int(last["skipped"]) and summary["fault"] == ""
     # the controller takes only the newest sample: it sees the skipped ones as gaps, and
     # any it was too slow to take too; never a dt mismatch
     ctrl = b.latest(cb.CTRL)
     assert int(ctrl["gaps"]) >= 250 and ctrl["dt_mismatch"] == "0", ctrl
     print(f"outcome: {summary['steps']} steps, {last['overruns']} overruns, "
-          f"{summary['skipped']} samples skipped ({len(never)} gaps seen by the probe), "
+          f"{summary['skipped']} samples skipped ({ctrl['gaps']} gaps at the controller), "
           f"drift {last['drift_ticks']} ticks, tick lateness p99 {last.get('lateness_p99_us')} us,"
           f" late answers {float(last['late_fraction']):.4f}, realtime_holds "
           f"{last['realtime_holds']} (smallest dt ~{float(last['realtime_min_dt']):.2g} s)")

@@ -1,5 +1,6 @@
-"""The executor the nodes spin with (amb_model.node_main.make_executor): the events
-executor by default, and the failure mode it has that the nodes avoid. Its ``spin()``
+"""The executor the nodes spin with (amb_model.node_main.make_executor): single-threaded
+by default, the events executor on request, and the failure mode it has that the nodes
+avoid. Its ``spin()``
 does not return after a callback raised; the nodes only call ``spin_once``, from which
 the exception surfaces at once, so a broken callback ends the node (exit 1, its trace in
 the log) instead of hanging it."""
@@ -23,14 +24,14 @@ def context():
     rclpy.try_shutdown(context=ctx)
 
 
-def test_the_default_is_the_events_executor_and_single_stays_available(monkeypatch, context):
+def test_the_default_is_single_threaded_and_events_is_available(monkeypatch, context):
     from rclpy.executors import SingleThreadedExecutor
 
     monkeypatch.delenv("AMB_EXECUTOR", raising=False)
+    assert isinstance(make_executor(context=context), SingleThreadedExecutor)
+    monkeypatch.setenv("AMB_EXECUTOR", "events")
     # rclpy.experimental.EventsExecutor is a factory; the class is in its C++ module
     assert type(make_executor(context=context)).__name__ == "EventsExecutor"
-    monkeypatch.setenv("AMB_EXECUTOR", "single")
-    assert isinstance(make_executor(context=context), SingleThreadedExecutor)
     monkeypatch.setenv("AMB_EXECUTOR", "fast")
     with pytest.raises(ValueError, match="AMB_EXECUTOR"):
         make_executor()

@@ -181,12 +181,9 @@ class OrbitViewer(Node):
         self._static_done = False
         self._speeds: list[tuple[float, float]] = []
         self._t_last = 0.0
-        answers = self.create_subscription(JointState, "/amb/currents", self._on_current,
-                                           SENSOR_QOS)
-        # the first sample is taken once the controller's answers are matched too
-        self.recorder = RecorderAck(self, str(p["recorder_name"]), str(p["summary_path"]),
-                                    ready=lambda: answers.get_publisher_count() > 0)
+        self.recorder = RecorderAck(self, str(p["recorder_name"]), str(p["summary_path"]))
         self.create_subscription(JointState, "/amb/sensors", self._on_sample, SENSOR_QOS)
+        self.create_subscription(JointState, "/amb/currents", self._on_current, SENSOR_QOS)
         self.create_subscription(Float64, "/amb/speed", self._on_speed, 10)
         self.create_timer(1.0 / float(p["flush_rate"]), self._on_timer)
 

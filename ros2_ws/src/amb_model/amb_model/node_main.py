@@ -1,7 +1,7 @@
 """The process lifecycle every node of the twin shares (ROS side, not core).
 
-``rclpy.init``, one executor (:func:`make_executor`: the events executor unless
-AMB_EXECUTOR=single; the multi-threaded one stalls here), spin with ``spin_once`` (or
+``rclpy.init``, one executor (:func:`make_executor`: the single-threaded one unless
+AMB_EXECUTOR=events; the multi-threaded one stalls here), spin with ``spin_once`` (or
 the node's own ``run(executor)`` loop, as the lockstep model has), then a clean shutdown
 on Ctrl-C / SIGINT: ``close()`` if the node has one, ``destroy_node()``,
 ``rclpy.try_shutdown()``, exit status 0.
@@ -48,14 +48,15 @@ EXECUTORS = ("single", "events")
 
 
 def make_executor(kind: str | None = None, context=None):
-    """The executor every node spins with: ``events`` (rclpy.experimental.EventsExecutor,
-    the default) or ``single`` (rclpy's SingleThreadedExecutor), from ``kind`` or the
+    """The executor every node spins with: ``single`` (rclpy's SingleThreadedExecutor, the
+    default) or ``events`` (rclpy.experimental.EventsExecutor), from ``kind`` or the
     environment variable ``AMB_EXECUTOR``. Measured here (benchmarks/twin_speed.py): the
-    events executor halves the lockstep step time (the single one rebuilds its wait set
-    in Python at every spin). Only ``spin_once`` is ever used: the events executor's
-    ``spin()`` ignores SIGINT and does not return after a callback raised, while from
-    ``spin_once`` a callback's exception surfaces (tests/unit/test_node_main.py)."""
-    kind = kind or os.environ.get("AMB_EXECUTOR", "events")
+    events executor about doubles the lockstep rate, but one CI run saw a controller on it
+    miss its watchdog during a 1 s model stall, so it is not the default yet. Only
+    ``spin_once`` is ever used: the events executor's ``spin()`` ignores SIGINT and does
+    not return after a callback raised, while from ``spin_once`` a callback's exception
+    surfaces (tests/unit/test_node_main.py)."""
+    kind = kind or os.environ.get("AMB_EXECUTOR", "single")
     if kind not in EXECUTORS:
         raise ValueError(f"AMB_EXECUTOR: expected one of {EXECUTORS}, got {kind!r}")
     if kind == "events":
