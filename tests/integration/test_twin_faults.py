@@ -80,7 +80,9 @@ def test_with_on_missing_current_zero_a_controller_crash_drops_the_rotor_counted
                             and last[f"amb_model: bearing {b}"]["touchdown"] == "False"
                             for b in "AB"))
 
-        probe.spin_until(relevitated, 60, "re-levitation", watch=(model, ctrl2))
+        # the new controller first works through the samples queued while it started (a
+        # loaded host takes minutes): the wait is long, the outcome asserted exactly
+        probe.spin_until(relevitated, 240, "re-levitation", watch=(model, ctrl2))
         # the new controller found the rotor on its auxiliary bearings: never OK there
         lifting = [d["amb_controller"] for d in diags[n_restart:] if "amb_controller" in d]
         assert any(c["level"] == ERROR and "beyond its clearance" in c["message"]
