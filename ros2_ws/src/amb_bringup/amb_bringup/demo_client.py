@@ -19,11 +19,12 @@ from dataclasses import dataclass
 from amb_analysis.recorder_ack import ACK_QOS, ACK_TOPIC, SENSOR_QOS, RecorderAck
 from amb_analysis.run_plan import Plan
 from amb_analysis.sample_ledger import stamp_ns
+from amb_model.lockstep import TWIN_STATUS
 
 ANALYSES = ("campbell", "eigen_loci", "unbalance_response", "static_response", "root_locus",
             "sensitivity")
 NAME = "twin_demo"  # this client's recorder name
-MODEL_STATUS = "amb_model: twin"
+MODEL_STATUS = TWIN_STATUS  # the model's loop status
 
 
 @dataclass

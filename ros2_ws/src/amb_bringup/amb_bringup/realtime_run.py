@@ -32,12 +32,13 @@ from pathlib import Path
 
 import numpy as np
 
+from amb_model.lockstep import TWIN_STATUS
 from amb_model.machine import Machine, MachineError
 
 from . import supervisor
 from .bag_file import header_stamp_ns
 
-MODEL_STATUS = "amb_model: twin"
+MODEL_STATUS = TWIN_STATUS  # the model's loop status
 # What "holds real time" means here (docs/twin_contract.md, "Realtime")
 TARGETS = {"rate_fraction": 0.999, "drift_ticks": 1.0, "interval_p99_over_dt_us": 300.0,
            "late_fraction": 0.001}

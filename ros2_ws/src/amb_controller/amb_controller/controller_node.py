@@ -31,7 +31,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
-from amb_model.lockstep import SampleGate, stamp_ns
+from amb_model.lockstep import TWIN_STATUS, SampleGate, stamp_ns
 from amb_model.machine import Machine
 from amb_model.node_main import run_node
 from amb_model.node_parameters import Limit, declare, refusal
@@ -55,7 +55,6 @@ PARAMETERS = {
     "allow_unstable": (False, "run a law whose sampled loop at dt is unstable"),
 }
 LIVE = {"gain_scale", "enabled", "watchdog_timeout", "status_period"}
-MODEL_STATUS = "amb_model: twin"  # the model's status on /diagnostics (its "dt" key)
 # ranges and read-only flags (amb_model.node_parameters): the machine and dt are fixed for
 # the node's life (dt must stay equal to the model's); a gain_scale above 10 is a typo
 LIMITS = {
@@ -275,7 +274,7 @@ class ControllerNode(Node):
 
     def _on_diagnostics(self, arr: DiagnosticArray) -> None:
         for st in arr.status:
-            if st.name != MODEL_STATUS:
+            if st.name != TWIN_STATUS:
                 continue
             values = {kv.key: kv.value for kv in st.values}
             try:

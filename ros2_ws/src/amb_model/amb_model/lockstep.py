@@ -56,14 +56,15 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["POLICIES", "REASONS", "STATES", "check_vector", "ModelProtocol", "SampleGate",
-           "stamp_ns"]
+__all__ = ["POLICIES", "REASONS", "STATES", "TWIN_STATUS", "check_vector", "ModelProtocol",
+           "SampleGate", "stamp_ns"]
 
 POLICIES = ("wait", "zero", "hold")
 REASONS = ("wrong_length", "unknown_names", "non_finite", "wrong_stamp")
 STATES = ("waiting_for_discovery", "handshake", "running", "waiting_for_currents",
           "waiting_for_recorders", "fault", "done")
 OK, WARN, ERROR = 0, 1, 2
+TWIN_STATUS = "amb_model: twin"  # the model's loop status on /diagnostics
 
 
 def stamp_ns(sec: int, nanosec: int) -> int:

@@ -41,7 +41,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Header
 from std_srvs.srv import Trigger
 
-from .lockstep import POLICIES, ModelProtocol, stamp_ns
+from .lockstep import POLICIES, TWIN_STATUS, ModelProtocol, stamp_ns
 from .machine import Machine
 from .node_main import run_node
 from .node_parameters import Limit, declare, refusal
@@ -337,7 +337,7 @@ class ModelNode(Node):
         self.twin.reset()
         self.proto.k += 1 if self.proto.out else 0  # a new state never reuses a stamp
         self.proto.reset_counts()
-        if self._loop is not None:  # realtime: the deadlines start again at discovery
+        if self._loop is not None:  # realtime: the deadlines start again at the handshake
             self._loop = DeadlineLoop(self.twin.dt, self._realtime_tick, self._spin)
         self._fault_logged = False
         response.success = True
@@ -471,7 +471,7 @@ class ModelNode(Node):
         arr.header.stamp = self.get_clock().now().to_msg()
         if self.twin is None:
             arr.status = [DiagnosticStatus(
-                level=bytes([ERROR]), name="amb_model: twin",
+                level=bytes([ERROR]), name=TWIN_STATUS,
                 message=f"not running: {self.error}", hardware_id="amb_model",
                 values=[KeyValue(key="state", value="idle"), KeyValue(key="fault", value="")])]
             self._diag_pub.publish(arr)
@@ -514,7 +514,7 @@ class ModelNode(Node):
                   "node": self.get_fully_qualified_name(), **self._realtime_values()}
         if self._loop is not None and self._loop.started:
             level, text = self._realtime_status(level, text, values)
-        out.append(DiagnosticStatus(level=bytes([level]), name="amb_model: twin", message=text,
+        out.append(DiagnosticStatus(level=bytes([level]), name=TWIN_STATUS, message=text,
                                     hardware_id=hw,
                                     values=[KeyValue(key=k, value=str(v))
                                             for k, v in values.items()]))
