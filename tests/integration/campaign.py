@@ -143,10 +143,10 @@ class Bench:
                         ) -> int:
         """Every sample from the first seen to the last once at least, none skipped, and
         every stepped one answered on the recording in the sample ranges ``answered``
-        [lo, hi) (default: all). A writer killed with SIGKILL takes its last unsent
-        answers with it, and a new one is recorded only once the probe has matched it:
-        the model's own count (unanswered_steps) covers those. Returns the number of
-        samples."""
+        [lo, hi) (default: all), from the first answer recorded on. A writer killed with
+        SIGKILL takes its last unsent answers with it, and a new one is recorded only once
+        the probe has matched it: the model's own count (unanswered_steps) covers those.
+        Returns the number of samples."""
         ks = self.sample_indices(since)
         assert ks, "no samples"
         missing = sorted(set(range(ks[0], ks[-1] + 1)) - set(ks))
@@ -155,7 +155,8 @@ class Bench:
         # the probe records a writer only once it has matched it: answers published before
         # that (the model counts any step without one in unanswered_steps) are not checked
         first = min(self.answers, default=ks[-1] * self.dt_ns) // self.dt_ns
-        for lo, hi in answered or ((max(ks[0], first), ks[-1]),):
+        for lo, hi in answered or ((ks[0], ks[-1]),):
+            lo = max(lo, ks[0], first)
             unanswered = [k for k in ks[:-1] if lo <= k < hi and k not in got]
             assert not unanswered, f"stepped without a recorded answer: {unanswered[:20]}"
         return len(ks)
