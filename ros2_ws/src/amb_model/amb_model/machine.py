@@ -14,7 +14,7 @@ labels are plain identifiers.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, get_args
 
 import numpy as np
 from pydantic import (
@@ -25,6 +25,8 @@ from pydantic import (
     StrictInt,
     StringConstraints,
     ValidationError,
+    ValidationInfo,
+    field_validator,
     model_validator,
 )
 
@@ -41,6 +43,25 @@ class MachineError(ValueError):
 
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_boolean_numbers(cls, value: Any, info: ValidationInfo) -> Any:
+        """A boolean is not a number: ``k: yes`` would otherwise read as 1 N/m. (Numbers
+        stay lax: YAML 1.1 reads ``1e6`` as a string, which is taken as 1e6.)"""
+        if not _takes_numbers(cls.model_fields[info.field_name].annotation):
+            return value
+        items = value if isinstance(value, (list, tuple)) else (value,)
+        if any(isinstance(v, bool) for v in items):
+            raise ValueError(f"must be a number, not a boolean, got {_short(value)}")
+        return value
+
+
+def _takes_numbers(annotation: Any) -> bool:
+    """Whether a field's type is a number, or a list or union of numbers (not a bool)."""
+    if annotation in (float, int):
+        return True
+    return any(_takes_numbers(a) for a in get_args(annotation) if a is not bool)
 
 
 # --- bounds (docs/machine_file.md, "Bounds") -------------------------------------------
@@ -362,8 +383,13 @@ class StaticLoad(_Section):
 
 
 class ModelSettings(_Section):
+    """Reduction and modal damping: ``modal_damping`` is the equivalent viscous damping
+    ratio [-] given to every retained mode of the non-rotating mechanical model (the
+    paper's stand-in for hysteretic damping; a rigid-body mode, at 0 rad/s, gets none)."""
+
     guyan: StrictBool = True
     n_modes: StrictInt | None = Field(default=None, ge=1, le=4 * MAX_ELEMENTS + 4 * MAX_ITEMS)
+    modal_damping: float = Field(default=0.0, ge=0.0, lt=1.0)
 
 
 class TwinSettings(_Section):

@@ -60,6 +60,15 @@ def reduce(model: MechanicalModel, guyan: bool = True, n_modes: int | None = Non
     return Reduction(T=T, basis=basis)
 
 
+def modal_damping(basis: ModalBasis, zeta: float) -> np.ndarray:
+    """Equivalent viscous damping in the modal coordinates, ``diag(2 zeta omega_i)``
+    [N s/m per unit modal mass]: with mass-normalised modes (``Phi^T M Phi = I``) each
+    mode of the natural system alone then has the damping ratio ``zeta`` (its roots
+    ``-zeta omega_i +- j omega_i sqrt(1 - zeta^2)``). Non-rotating: it does not add the
+    rotating-damping terms of ``rotor.rotating_damping``."""
+    return np.diag(2.0 * zeta * basis.frequencies)
+
+
 def _finite(what: str, *arrays) -> None:
     """MachineError if a matrix built from a loaded machine holds inf or nan."""
     for a in arrays:
@@ -109,7 +118,7 @@ def modal_plant(machine: Machine, bearings: bool = True) -> ModalPlant:
     n, nd = red.basis.n_modes, model.n_dofs
 
     Mbar = Psi.T @ (model.M @ Psi)  # projected, not assumed diagonal
-    Cbar = Psi.T @ (model.C @ Psi)
+    Cbar = Psi.T @ (model.C @ Psi) + modal_damping(red.basis, machine.model.modal_damping)
     Gbar = Psi.T @ (model.G @ Psi)
     Crbar = Psi.T @ (model.Cr @ Psi)
     K = model.K.copy()
