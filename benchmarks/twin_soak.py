@@ -132,6 +132,12 @@ def main(argv: list[str] | None = None) -> int:
           f"= {steps * dt / max(wall, 1e-9):.2f} x wall; late {late} "
           f"({late / max(steps, 1):.1%}), missing {missing}; exit codes model {codes[0]}, "
           f"controller {codes[1]}")
+    level = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}.get(last.get("level"), "?")
+    print(f"  model's last status: {level} {last.get('message', '')!r}; state "
+          f"{last.get('state', '-')}, late_fraction {last.get('late_fraction', '-')}, "
+          f"overruns {last.get('overruns', '-')}, lost_ticks {last.get('lost_ticks', '-')}, "
+          f"drift_ticks {last.get('drift_ticks', '-')}, realtime_holds "
+          f"{last.get('realtime_holds', '-')}")
     for b, (use, zone, touch) in sorted(worst.items()):
         print(f"  bearing {b}: largest clearance use {use:.3f} (zone {zone}), touchdown "
               f"samples {touch}")
