@@ -141,6 +141,32 @@ BAD = [
      "rotor.rotating_damping", "must be a number, not a boolean, got False"),
     ("a boolean as a retained mode count", lambda d: d.update(model={"n_modes": True}),
      "model.n_modes", "must be a number, not a boolean"),
+    ("isotropic and axis stiffness at once",
+     lambda d: d["supports"][0].update(kxx=1e6, kyy=1e6),
+     "supports[0]", "give either k/c or the axis terms, not both"),
+    ("isotropic damping with axis damping",
+     lambda d: d["supports"].append({"node": 1, "c": 10.0, "cxx": 10.0, "cyy": 20.0}),
+     "supports[1]", "give either k/c or the axis terms, not both"),
+    ("kxx without kyy", lambda d: d["supports"].append({"node": 1, "kxx": 1e6}),
+     "supports[1]", "need the direct terms ['kxx', 'kyy'] both (missing ['kyy'])"),
+    ("cross-coupling without the direct terms",
+     lambda d: d["supports"].append({"node": 1, "kxy": 1e5}),
+     "supports[1]", "missing ['kxx', 'kyy']"),
+    ("damping cross term without the direct ones",
+     lambda d: d["supports"].append({"node": 1, "kxx": 1e6, "kyy": 1e6, "cyx": 5.0}),
+     "supports[1]", "missing ['cxx', 'cyy']"),
+    ("negative direct axis stiffness",
+     lambda d: d["supports"].append({"node": 1, "kxx": -1e6, "kyy": 1e6}),
+     "supports[1].kxx", "must be >= 0, got -1000000.0"),
+    ("cross-coupling beyond the stiffness bound",
+     lambda d: d["supports"].append({"node": 1, "kxx": 1e6, "kyy": 1e6, "kxy": -1e17}),
+     "supports[1].kxy", "must be >= -1e+16"),
+    ("non-finite cross damping",
+     lambda d: d["supports"].append({"node": 1, "cxx": 1.0, "cyy": 1.0,
+                                     "cxy": float("inf")}),
+     "supports[1].cxy", "finite number"),
+    ("unknown axis term", lambda d: d["supports"].append({"node": 1, "kzz": 1e6}),
+     "supports[1].kzz", "unknown key"),
     ("spring from a node to itself", lambda d: d["supports"][0].update(to_node=0),
      "supports[0].to_node", "must differ from node 0"),
 ]
@@ -312,3 +338,22 @@ def test_a_stator_link_from_a_node_to_itself_is_rejected():
 def test_booleans_and_fractions_are_not_taken_for_node_indices_or_flags(edit, path):
     with pytest.raises(MachineError, match="^" + path):
         Machine.from_dict(edited(edit))
+
+
+def test_a_support_takes_isotropic_terms_or_axis_terms_with_cross_terms_defaulting_to_0():
+    d = base()
+    d["supports"] = [
+        {"node": 0, "k": 1.0e6, "c": 300.0},
+        {"node": 4, "kxx": 1.0e6, "kyy": 0.8e6, "kxy": 5.0e5, "cxx": 300.0, "cyy": 200.0},
+        {"node": 2, "cxx": 10.0, "cyy": 20.0, "cyx": -1.0},
+        {"node": 1},
+    ]
+    iso, axis, damper, empty = Machine.from_dict(d).supports
+    assert np.array_equal(iso.stiffness, np.diag([1.0e6, 1.0e6]))
+    assert np.array_equal(iso.damping, np.diag([300.0, 300.0]))
+    assert np.array_equal(axis.stiffness, [[1.0e6, 5.0e5], [0.0, 0.8e6]])
+    assert np.array_equal(axis.damping, [[300.0, 0.0], [0.0, 200.0]])
+    assert np.array_equal(damper.stiffness, np.zeros((2, 2)))
+    assert np.array_equal(damper.damping, [[10.0, 0.0], [-1.0, 20.0]])
+    assert np.array_equal(empty.stiffness, np.zeros((2, 2))) and empty.isotropic
+    assert iso.isotropic and not axis.isotropic and not damper.isotropic

@@ -24,7 +24,7 @@ from amb_controller.laws import controller_tf, first_order_lag
 from amb_controller.transfer_function import StateSpace
 from amb_model.loads import static_force, unbalance_force
 from amb_model.machine import Machine, MachineError, MagneticBearing
-from amb_model.plant import ModalPlant, modal_plant
+from amb_model.plant import ModalPlant, doubled, modal_plant
 
 
 @dataclass(frozen=True)
@@ -100,6 +100,7 @@ class ClosedLoop:
     loops: tuple[BearingLoop, ...]
     gain: float
     scaling: np.ndarray  # zeta = scaling * zeta': the diagonal balancing of the states
+    A_conj: np.ndarray | None = None  # zeta' gains A_conj conj(zeta): anisotropic supports
 
     @property
     def n_states(self) -> int:
@@ -113,6 +114,12 @@ class ClosedLoop:
     def A(self, speed: float) -> np.ndarray:
         """A_CL at spin speed ``speed`` [rad/s]."""
         return self.A0 + speed * self.A1
+
+    def real_A(self, speed: float) -> np.ndarray:
+        """The matrix whose spectrum is the real closed loop's: ``A(speed)`` for an
+        isotropic machine, else that of ``[zeta, conj(zeta)]`` (the bearings' laws are
+        real, so the conjugate loop is the same loop)."""
+        return doubled(self.A(speed), self.A_conj)
 
     def static_force(self, machine: Machine) -> np.ndarray:
         return static_force(machine, self.plant.model)
@@ -179,6 +186,11 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], gain: float = 1.0,
         _, (scaling, _) = la.matrix_balance(A0, permute=False, separate=True)
     d = scaling
     left, right = 1.0 / d[:, None], d[None, :]
+    A_conj = None
+    if plant.A_conj is not None:
+        A_conj = np.zeros((n, n), dtype=complex)
+        A_conj[ip, ip] = plant.A_conj
+        A_conj = A_conj * left * right
 
     return ClosedLoop(
         A0=A0 * left * right,
@@ -194,13 +206,15 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], gain: float = 1.0,
         loops=tuple(loops),
         gain=gain,
         scaling=d,
+        A_conj=A_conj,
     )
 
 
-def closed_loop(machine: Machine, gain: float = 1.0) -> ClosedLoop:
-    """Build A_CL(Omega) for a machine: assembly, reduction and realisation, once."""
+def closed_loop(machine: Machine, gain: float = 1.0, anisotropic: bool = False) -> ClosedLoop:
+    """Build A_CL(Omega) for a machine: assembly, reduction and realisation, once.
+    ``anisotropic``: the caller takes supports that differ in x and y (``A_conj``)."""
     # A machine without magnetic bearings gives the mechanical model alone (no loop states).
-    plant = modal_plant(machine, bearings=True)
+    plant = modal_plant(machine, bearings=True, anisotropic=anisotropic)
     loops = [BearingLoop.from_machine(b) for b in machine.magnetic_bearings]
     return close_loop(plant, loops, gain)
 

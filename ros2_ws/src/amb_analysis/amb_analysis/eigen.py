@@ -18,8 +18,13 @@ def eigenvalues(machine: Machine, speed: float, closed_loop: bool = True) -> np.
     ``closed_loop=False``: the mechanical model alone (passive supports, no magnetic
     bearings), with the machine's own reduction. Nothing is filtered: an undamped mode is
     the pair +-j omega at rest, rigid-body modes of a free rotor are near-zero values.
+
+    An isotropic machine gives the complex-coordinate spectrum (``Im s > 0`` forward
+    whirl, ``< 0`` backward). Supports that differ in x and y give the real system's
+    spectrum instead, twice as many values, closed under conjugation (``s`` and
+    ``conj(s)`` for every mode; the whirl direction is then in the mode shape).
     """
     speed = arguments.value("speed", speed)
     if closed_loop:
-        return la.eigvals(build_closed_loop(machine).A(speed))
-    return la.eigvals(modal_plant(machine, bearings=False).A(speed))
+        return la.eigvals(build_closed_loop(machine, anisotropic=True).real_A(speed))
+    return la.eigvals(modal_plant(machine, bearings=False, anisotropic=True).real_A(speed))

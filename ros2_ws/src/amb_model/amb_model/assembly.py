@@ -3,7 +3,8 @@
 DOF map (0-based): rotor node ``i`` carries the complex translation ``u_i`` at
 ``2 i`` and the complex slope ``phi_i`` at ``2 i + 1``; stator node ``j`` (when a
 ``stator`` section exists) carries one complex translation at ``2 n + j``, where
-``n`` is the number of rotor nodes. All matrices are real, symmetric and sparse.
+``n`` is the number of rotor nodes. M, C, G, K and C_r are real, symmetric and sparse;
+supports that differ in x and y add the terms of ``MechanicalModel.K_skew`` etc.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from .machine import Machine
 
 @dataclass(frozen=True)
 class MechanicalModel:
-    """Assembled isotropic mechanical model (no magnetic bearings)."""
+    """Assembled mechanical model (no magnetic bearings)."""
 
     M: sp.csr_array  # kg, kg m, kg m^2
     C: sp.csr_array  # N s/m ..., non-rotating plus rotating damping
@@ -29,6 +30,19 @@ class MechanicalModel:
     n_rotor_nodes: int
     n_stator_nodes: int
     positions: np.ndarray  # m, axial position of each rotor node
+    # Supports that differ in x and y or cross-couple (``[fx, fy] = -K [x, y]``). In complex
+    # coordinates their force is ``-(K_plus q + K_minus conj(q))``, with
+    # K_plus = (kxx + kyy)/2 + j (kyx - kxy)/2 and K_minus = (kxx - kyy)/2 + j (kxy + kyx)/2.
+    # K and C above hold Re(K_plus), Re(C_plus); the rest is here (None when zero):
+    K_skew: sp.csr_array | None = None  # Im(K_plus), enters as + j K_skew q
+    C_skew: sp.csr_array | None = None  # Im(C_plus), enters as + j C_skew q'
+    K_conj: sp.csr_array | None = None  # K_minus (complex), acts on conj(q)
+    C_conj: sp.csr_array | None = None  # C_minus (complex), acts on conj(q')
+
+    @property
+    def isotropic(self) -> bool:
+        """No term in conj(q): the complex-coordinate model holds the machine as it is."""
+        return self.K_conj is None and self.C_conj is None
 
     @property
     def n_dofs(self) -> int:
@@ -73,10 +87,10 @@ class _Triplets:
         r, c = np.meshgrid(dofs, dofs, indexing="ij")
         self.rows.append(r.ravel())
         self.cols.append(c.ravel())
-        self.vals.append(np.asarray(block, dtype=float).ravel())
+        self.vals.append(np.asarray(block).ravel())
 
-    def spring(self, a: int, b: int | None, k: float) -> None:
-        """Isotropic spring k between DOFs a and b (b None = ground)."""
+    def spring(self, a: int, b: int | None, k: complex) -> None:
+        """Spring k between DOFs a and b (b None = ground)."""
         if b is None:
             self.add(np.array([a]), np.array([[k]]))
         else:
@@ -85,10 +99,26 @@ class _Triplets:
     def build(self, n: int) -> sp.csr_array:
         if not self.vals:
             return sp.csr_array((n, n))
+        vals = np.concatenate(self.vals)
         return sp.coo_array(
-            (np.concatenate(self.vals), (np.concatenate(self.rows), np.concatenate(self.cols))),
+            (vals if np.iscomplexobj(vals) else vals.astype(float),
+             (np.concatenate(self.rows), np.concatenate(self.cols))),
             shape=(n, n),
         ).tocsr()
+
+    def build_nonzero(self, n: int) -> sp.csr_array | None:
+        """The matrix, or None when every entry is zero (an isotropic machine)."""
+        if not any(np.any(v != 0) for v in self.vals):
+            return None
+        return self.build(n)
+
+
+def _plus_minus(m: np.ndarray) -> tuple[complex, complex]:
+    """A real 2 x 2 support matrix ``[[mxx, mxy], [myx, myy]]`` in complex coordinates:
+    ``m [x, y]`` becomes ``m_plus q + m_minus conj(q)`` with ``q = x + j y``."""
+    (mxx, mxy), (myx, myy) = m
+    return (complex((mxx + myy) / 2, (myx - mxy) / 2),
+            complex((mxx - myy) / 2, (mxy + myx) / 2))
 
 
 def assemble(machine: Machine) -> MechanicalModel:
@@ -98,6 +128,7 @@ def assemble(machine: Machine) -> MechanicalModel:
     n_stator = len(machine.stator.nodes) if machine.stator else 0
     n_dofs = 2 * n_nodes + n_stator
     M, C, G, K, Kb = (_Triplets() for _ in range(5))
+    K_skew, C_skew, K_conj, C_conj = (_Triplets() for _ in range(4))
 
     element = 0
     for section in rotor.elements:
@@ -126,8 +157,15 @@ def assemble(machine: Machine) -> MechanicalModel:
 
     for s in machine.supports:
         other = None if s.to_node is None else 2 * s.to_node
-        K.spring(2 * s.node, other, s.k)
-        C.spring(2 * s.node, other, s.c)
+        k_plus, k_minus = _plus_minus(s.stiffness)
+        c_plus, c_minus = _plus_minus(s.damping)
+        K.spring(2 * s.node, other, k_plus.real)
+        C.spring(2 * s.node, other, c_plus.real)
+        if not s.isotropic:
+            K_skew.spring(2 * s.node, other, k_plus.imag)
+            C_skew.spring(2 * s.node, other, c_plus.imag)
+            K_conj.spring(2 * s.node, other, k_minus)
+            C_conj.spring(2 * s.node, other, c_minus)
 
     if machine.stator:
         base = 2 * n_nodes
@@ -151,4 +189,8 @@ def assemble(machine: Machine) -> MechanicalModel:
         n_rotor_nodes=n_nodes,
         n_stator_nodes=n_stator,
         positions=machine.node_positions,
+        K_skew=K_skew.build_nonzero(n_dofs),
+        C_skew=C_skew.build_nonzero(n_dofs),
+        K_conj=K_conj.build_nonzero(n_dofs),
+        C_conj=C_conj.build_nonzero(n_dofs),
     )

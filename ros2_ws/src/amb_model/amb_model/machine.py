@@ -209,13 +209,65 @@ class Rotor(_Section):
         return self.n_elements + 1
 
 
+_AXIS_TERMS = ("kxx", "kyy", "kxy", "kyx", "cxx", "cyy", "cxy", "cyx")
+
+
 class Support(_Section):
-    """Passive isotropic spring/damper from a rotor node to ground (or to ``to_node``)."""
+    """Passive spring/damper from a rotor node to ground (or to ``to_node``): isotropic
+    ``k``, ``c``, or the axis terms of ``[fx, fy] = -K [x, y] - C [x', y']`` with
+    ``K = [[kxx, kxy], [kyx, kyy]]`` and ``C = [[cxx, cxy], [cyx, cyy]]`` (N/m, N s/m)."""
 
     node: StrictInt = Field(ge=0)
-    k: float = Field(default=0.0, ge=0, le=STIFFNESS_MAX)  # N/m
-    c: float = Field(default=0.0, ge=0, le=DAMPING_MAX)  # N s/m
+    k: float | None = Field(default=None, ge=0, le=STIFFNESS_MAX)  # N/m
+    c: float | None = Field(default=None, ge=0, le=DAMPING_MAX)  # N s/m
+    kxx: float | None = Field(default=None, ge=0, le=STIFFNESS_MAX)
+    kyy: float | None = Field(default=None, ge=0, le=STIFFNESS_MAX)
+    kxy: float = Field(default=0.0, ge=-STIFFNESS_MAX, le=STIFFNESS_MAX)
+    kyx: float = Field(default=0.0, ge=-STIFFNESS_MAX, le=STIFFNESS_MAX)
+    cxx: float | None = Field(default=None, ge=0, le=DAMPING_MAX)
+    cyy: float | None = Field(default=None, ge=0, le=DAMPING_MAX)
+    cxy: float = Field(default=0.0, ge=-DAMPING_MAX, le=DAMPING_MAX)
+    cyx: float = Field(default=0.0, ge=-DAMPING_MAX, le=DAMPING_MAX)
     to_node: StrictInt | None = Field(default=None, ge=0)
+
+    @model_validator(mode="after")
+    def _either_isotropic_or_axis_terms(self) -> Support:
+        axis = [key for key in _AXIS_TERMS if key in self.model_fields_set]
+        iso = [key for key in ("k", "c") if key in self.model_fields_set]
+        if axis and iso:
+            raise ValueError(f"give either k/c or the axis terms, not both (got {iso} and "
+                             f"{axis})")
+        for group in (("kxx", "kyy", "kxy", "kyx"), ("cxx", "cyy", "cxy", "cyx")):
+            given = [key for key in group if key in self.model_fields_set]
+            direct = [key for key in group[:2] if key not in self.model_fields_set]
+            if given and direct:
+                raise ValueError(f"{given} need the direct terms {list(group[:2])} both "
+                                 f"(missing {direct})")
+        return self
+
+    @property
+    def stiffness(self) -> np.ndarray:
+        """K [N/m] as the 2 x 2 matrix of ``[fx, fy] = -K [x, y]``."""
+        if self.kxx is None or self.kyy is None:
+            k = self.k or 0.0
+            return np.array([[k, 0.0], [0.0, k]])
+        return np.array([[self.kxx, self.kxy], [self.kyx, self.kyy]])
+
+    @property
+    def damping(self) -> np.ndarray:
+        """C [N s/m] as the 2 x 2 matrix of ``[fx, fy] = -C [x', y']``."""
+        if self.cxx is None or self.cyy is None:
+            c = self.c or 0.0
+            return np.array([[c, 0.0], [0.0, c]])
+        return np.array([[self.cxx, self.cxy], [self.cyx, self.cyy]])
+
+    @property
+    def isotropic(self) -> bool:
+        """The same in x and y, uncoupled: the complex-coordinate model holds it as it is."""
+        return bool(np.all(self.stiffness == np.diag(np.diag(self.stiffness)))
+                    and self.stiffness[0, 0] == self.stiffness[1, 1]
+                    and np.all(self.damping == np.diag(np.diag(self.damping)))
+                    and self.damping[0, 0] == self.damping[1, 1])
 
 
 class StatorNode(_Section):

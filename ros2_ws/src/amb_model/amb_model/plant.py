@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as la
+import scipy.sparse as sp
 
 from .amb_element import AmbElement, bearing_elements
 from .assembly import MechanicalModel, assemble
@@ -91,6 +92,9 @@ class ModalPlant:
     bearings: tuple[AmbElement, ...]
     model: MechanicalModel
     reduction: Reduction
+    # (2n, 2n) complex: z' gains A_conj conj(z) when supports differ in x and y
+    # (MechanicalModel.K_conj, C_conj); None for an isotropic machine
+    A_conj: np.ndarray | None = None
 
     @property
     def n_states(self) -> int:
@@ -104,14 +108,49 @@ class ModalPlant:
         """State matrix at spin speed ``speed`` [rad/s] (eq. 19)."""
         return self.A0 + speed * self.A1
 
+    def real_A(self, speed: float) -> np.ndarray:
+        """The matrix whose spectrum is the real system's: ``A(speed)`` when isotropic,
+        else the state matrix of ``[z, conj(z)]`` (see :func:`doubled`)."""
+        return doubled(self.A(speed), self.A_conj)
 
-def modal_plant(machine: Machine, bearings: bool = True) -> ModalPlant:
+
+def doubled(A: np.ndarray, A_conj: np.ndarray | None) -> np.ndarray:
+    """``[[A, A_conj], [conj(A_conj), conj(A)]]``: the state matrix of ``[z, conj(z)]``
+    for ``z' = A z + A_conj conj(z)``. Its spectrum is that of the real system (closed
+    under conjugation); ``A`` itself when ``A_conj`` is None."""
+    if A_conj is None:
+        return A
+    return np.block([[A, A_conj], [A_conj.conj(), A.conj()]])
+
+
+def anisotropic_supports(machine: Machine) -> list[str]:
+    """Paths of the supports that differ in x and y (not a complex-coordinate model)."""
+    out = []
+    for i, s in enumerate(machine.supports):
+        k_minus = (s.stiffness[0, 0] - s.stiffness[1, 1], s.stiffness[0, 1] + s.stiffness[1, 0])
+        c_minus = (s.damping[0, 0] - s.damping[1, 1], s.damping[0, 1] + s.damping[1, 0])
+        if any(v != 0 for v in k_minus + c_minus):
+            out.append(f"supports[{i}]")
+    return out
+
+
+def modal_plant(machine: Machine, bearings: bool = True, anisotropic: bool = False
+                ) -> ModalPlant:
     """Assemble, reduce and cast the machine into the modal state space of eq. 18-21.
 
     With ``bearings=False`` the plant is the mechanical model alone (no negative
     stiffness, no current inputs). The reduction follows ``machine.model``.
+    ``anisotropic``: whether the caller takes a plant with ``A_conj`` (supports that
+    differ in x and y); otherwise such a machine is a MachineError naming the supports,
+    so that no analysis drops the conj(q) terms unnoticed.
     """
     model = assemble(machine)
+    if not model.isotropic and not anisotropic:
+        raise MachineError(
+            f"{', '.join(anisotropic_supports(machine))}: supports that differ in x and y "
+            "(kxx != kyy, or kxy + kyx != 0, or the same in damping) need the model of q and "
+            "conj(q); so far aa.eigenvalues takes it, the other analyses, the sampled loop "
+            "and the twin do not yet (docs/machine_file.md, \"Anisotropic supports\")")
     red = reduce(model, machine.model.guyan, machine.model.n_modes)
     Psi = red.Psi
     elements = tuple(bearing_elements(machine, model)) if bearings else ()
@@ -125,6 +164,10 @@ def modal_plant(machine: Machine, bearings: bool = True) -> ModalPlant:
     for e in elements:
         K = K + e.negative_stiffness(nd)
     Kbar = Psi.T @ (K @ Psi)  # eq. 16: K + K_u
+    if model.K_skew is not None:  # cross-coupling that turns with the rotor frame
+        Kbar = Kbar + 1j * (Psi.T @ (model.K_skew @ Psi))
+    if model.C_skew is not None:
+        Cbar = Cbar + 1j * (Psi.T @ (model.C_skew @ Psi))
 
     _finite("model: the modal matrices", Mbar, Cbar, Gbar, Crbar, Kbar)
     try:
@@ -151,6 +194,14 @@ def modal_plant(machine: Machine, bearings: bool = True) -> ModalPlant:
         C_sensor = np.zeros((0, 2 * n), dtype=complex)
     C_nodes = np.hstack([np.zeros((model.n_rotor_nodes, n)), Psi[model.translation_dofs]])
     _finite("model: the modal state space", A0, A1, force, B_current, C_sensor)
+    A_conj = None
+    if not model.isotropic:  # the conj(q) terms: - Mbar^-1 (C_minus q' + K_minus q)
+        def conj_term(X: sp.csr_array | None) -> np.ndarray:
+            return np.zeros((n, n)) if X is None else -minv(Psi.T @ (X @ Psi))
+
+        A_conj = np.block([[conj_term(model.C_conj), conj_term(model.K_conj)],
+                           [zero, zero]]).astype(complex)
+        _finite("model: the conj(q) terms of the supports", A_conj)
 
     return ModalPlant(
         A0=A0,
@@ -162,4 +213,5 @@ def modal_plant(machine: Machine, bearings: bool = True) -> ModalPlant:
         bearings=elements,
         model=model,
         reduction=red,
+        A_conj=A_conj,
     )

@@ -1,0 +1,206 @@
+"""Supports that differ in x and y, or cross-couple them (Friswell et al., Dynamics of
+Rotating Machines, Examples 5.9.2 and 5.9.4, on the two-disk rotor of Example 5.9.1).
+
+A support force ``[fx, fy] = -K [x, y]`` is, in complex coordinates ``q = x + j y``,
+``-(K_plus q + K_minus conj(q))``; any ``K_minus`` couples ``q`` to ``conj(q)``, so the model
+becomes that of ``[q, conj(q)]`` and ``aa.eigenvalues`` gives the real system's spectrum
+(conjugate pairs, each mode once in the upper half plane).
+
+References:
+- the book's natural frequencies of Examples 5.9.2 (kxx = 1 MN/m, kyy = 0.8 MN/m) and
+  5.9.4 (direct 1 MN/m, kxy = 0.5 MN/m), at 0 and 4000 rev/min; for 5.9.4, |s| (the
+  cross-coupling is not conservative, so the roots leave the imaginary axis);
+- where the book gives no numbers (strong anisotropy, damping, rotating damping, speed),
+  an independent computation: the real x/y equations written directly from the beam and
+  disk matrices, ``M u'' + C u' + Omega G v' + K u + Omega C_r v = f_x`` and
+  ``M v'' + C v' - Omega G u' + K v - Omega C_r u = f_y`` (``u = [x, phi_y]``,
+  ``v = [y, -phi_x]``), with the 2 x 2 support matrices added at the translations as
+  written in the file, solved as one real first-order system.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.linalg as la
+from test_two_disk_rotor import RPM, two_disk_rotor
+
+import amb_analysis as aa
+from amb_model.assembly import assemble
+from amb_model.machine import Machine, MachineError
+from amb_model.plant import modal_plant
+
+TOL = 1e-3  # the book's rounding (0.1 %), as for Example 5.9.1
+# Friswell Examples 5.9.2 and 5.9.4 [rad/s]
+ANISOTROPIC_AT_REST = np.array([82.65, 86.66, 254.52, 274.31, 679.49, 716.79])
+ANISOTROPIC_AT_4000 = np.array([82.33, 86.86, 239.64, 287.25, 583.49, 806.89])
+CROSS_COUPLED_AT_REST = np.array([86.66, 86.66, 274.31, 274.31, 716.79, 716.79])
+CROSS_COUPLED_AT_4000 = np.array([84.20, 89.03, 246.44, 301.09, 594.82, 834.04])
+
+
+def rotor(*supports: dict, **model) -> Machine:
+    d = two_disk_rotor(**model).model_dump(exclude_unset=True)
+    d["supports"] = [{"node": n, **s} for n, s in zip((0, 6), supports, strict=True)]
+    return Machine.from_dict(d)
+
+
+def upper(s: np.ndarray, count: int = 6) -> np.ndarray:
+    """The lowest ``count`` roots with Im s > 0, by |s| (each mode of the real system once)."""
+    s = s[s.imag > 1e-6]
+    return s[np.argsort(np.abs(s))][:count]
+
+
+def real_xy_spectrum(machine: Machine, speed: float) -> np.ndarray:
+    """The independent computation: the real x/y equations of the full model (no
+    reduction), the supports' 2 x 2 matrices added as written."""
+    bare = Machine.from_dict({**machine.model_dump(exclude_unset=True), "supports": []})
+    m = assemble(bare)
+    M, C, G, K, Cr = (X.toarray() for X in (m.M, m.C, m.G, m.K, m.Cr))
+    n = M.shape[0]
+    Z = np.zeros((n, n))
+    MM = np.block([[M, Z], [Z, M]])
+    CC = np.block([[C, speed * G], [-speed * G, C]])
+    KK = np.block([[K, speed * Cr], [-speed * Cr, K]])
+    for s in machine.supports:
+        i = 2 * s.node  # translation DOF of the node in u (x) and in v (y)
+        for (a, b), kv, cv in zip(((0, 0), (0, 1), (1, 0), (1, 1)), s.stiffness.ravel(),
+                                  s.damping.ravel(), strict=True):
+            KK[i + a * n, i + b * n] += kv
+            CC[i + a * n, i + b * n] += cv
+    A = np.block([[-la.solve(MM, CC), -la.solve(MM, KK)],
+                  [np.eye(2 * n), np.zeros((2 * n, 2 * n))]])
+    return la.eigvals(A)
+
+
+def matched(got: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """``ref`` reordered to pair each of ``got`` with its nearest (both full spectra)."""
+    out = np.empty_like(got)
+    pool = list(ref)
+    for i, g in enumerate(got):
+        j = int(np.argmin([abs(g - r) for r in pool]))
+        out[i] = pool.pop(j)
+    return out
+
+
+# --- the book ------------------------------------------------------------------------------
+
+def test_anisotropic_bearings_give_the_books_frequencies_at_rest_and_at_4000_rpm():
+    m = rotor({"kxx": 1.0e6, "kyy": 0.8e6}, {"kxx": 1.0e6, "kyy": 0.8e6})
+    assert upper(aa.eigenvalues(m, 0.0, closed_loop=False)).imag == pytest.approx(
+        ANISOTROPIC_AT_REST, rel=TOL)
+    assert upper(aa.eigenvalues(m, 4000 * RPM, closed_loop=False)).imag == pytest.approx(
+        ANISOTROPIC_AT_4000, rel=TOL)
+
+
+def test_cross_coupled_bearings_give_the_books_frequencies_at_rest_and_at_4000_rpm():
+    m = rotor({"kxx": 1.0e6, "kyy": 1.0e6, "kxy": 0.5e6},
+              {"kxx": 1.0e6, "kyy": 1.0e6, "kxy": 0.5e6})
+    rest = upper(aa.eigenvalues(m, 0.0, closed_loop=False))
+    # K = [[k, kxy], [0, k]] is defective: each pair is a double root, split by round-off
+    # to about sqrt(eps) (the book lists each twice)
+    assert np.abs(rest) == pytest.approx(CROSS_COUPLED_AT_REST, rel=TOL)
+    fast = upper(aa.eigenvalues(m, 4000 * RPM, closed_loop=False))
+    assert np.abs(fast) == pytest.approx(CROSS_COUPLED_AT_4000, rel=TOL)
+    assert np.any(fast.real > 0)  # the cross-coupling destabilises one whirl direction
+
+
+# --- the independent computation ---------------------------------------------------------
+
+# The supports' conj(q) terms differ in phase from one support to the other (a common
+# phase is only a rotation of the x/y frame and leaves the spectrum as it is).
+CASES = {
+    "strongly anisotropic": ({"kxx": 1.0e6, "kyy": 0.2e6}, {"kxx": 2.0e6, "kyy": 0.1e6}),
+    "cross-coupled both ways": ({"kxx": 1.0e6, "kyy": 0.8e6, "kxy": 0.3e6, "kyx": -0.1e6},
+                                {"kxx": 1.0e6, "kyy": 1.2e6, "kxy": 0.25e6, "kyx": 0.15e6}),
+    "damped, anisotropic damping": (
+        {"kxx": 1.0e6, "kyy": 0.8e6, "cxx": 3.0e3, "cyy": 1.0e3, "cxy": 200.0},
+        {"kxx": 1.0e6, "kyy": 0.8e6, "cxx": 2.0e3, "cyy": 2.0e3, "cyx": -500.0}),
+    "isotropic direct, skew cross-coupling": (
+        {"kxx": 1.0e6, "kyy": 1.0e6, "kxy": 0.2e6, "kyx": -0.2e6},
+        {"k": 1.0e6, "c": 500.0}),
+}
+
+
+@pytest.mark.parametrize("speed_rpm", [0.0, 2500.0, 4000.0])
+@pytest.mark.parametrize("case", list(CASES))
+def test_the_q_and_conj_q_model_matches_the_real_xy_equations(case, speed_rpm):
+    m = rotor(*CASES[case])
+    speed = speed_rpm * RPM
+    got = aa.eigenvalues(m, speed, closed_loop=False)
+    ref = real_xy_spectrum(m, speed)
+    if case.startswith("isotropic"):  # stays a complex-coordinate model: s, and conj(s)
+        assert modal_plant(m, bearings=False).A_conj is None
+        got = np.concatenate([got, got.conj()])
+    assert got.size == ref.size
+    scale = np.max(np.abs(ref))
+    assert np.max(np.abs(got - matched(got, ref))) < 1e-9 * scale
+
+
+def test_rotating_damping_with_anisotropic_supports_matches_the_real_xy_equations():
+    d = rotor(*CASES["strongly anisotropic"]).model_dump(exclude_unset=True)
+    d["rotor"]["rotating_damping"] = 2e-4
+    m = Machine.from_dict(d)
+    got = aa.eigenvalues(m, 4000 * RPM, closed_loop=False)
+    ref = real_xy_spectrum(m, 4000 * RPM)
+    assert np.max(np.abs(got - matched(got, ref))) < 1e-9 * np.max(np.abs(ref))
+
+
+# --- the isotropic limit -------------------------------------------------------------------
+
+def test_equal_axis_terms_are_the_isotropic_model_bit_for_bit():
+    iso = rotor({"k": 1.0e6, "c": 300.0}, {"k": 1.0e6})
+    axis = rotor({"kxx": 1.0e6, "kyy": 1.0e6, "cxx": 300.0, "cyy": 300.0},
+                 {"kxx": 1.0e6, "kyy": 1.0e6})
+    a, b = modal_plant(iso, bearings=False), modal_plant(axis, bearings=False)
+    assert b.A_conj is None
+    assert np.array_equal(a.A0, b.A0) and np.array_equal(a.A1, b.A1)
+
+
+@pytest.mark.parametrize("speed_rpm", [0.0, 4000.0])
+def test_a_vanishing_anisotropy_gives_the_isotropic_spectrum_and_its_mirror(speed_rpm):
+    """kyy = kxx (1 - 1e-12) takes the q and conj(q) path; its spectrum is the complex
+    model's and the conjugate of it, to round-off."""
+    speed = speed_rpm * RPM
+    iso = rotor({"k": 1.0e6}, {"k": 1.0e6}, guyan=True, n_modes=8)
+    near = rotor({"kxx": 1.0e6, "kyy": 1.0e6 * (1 - 1e-12)}, {"k": 1.0e6}, guyan=True,
+                 n_modes=8)
+    assert modal_plant(near, bearings=False, anisotropic=True).A_conj is not None
+    s_iso = aa.eigenvalues(iso, speed, closed_loop=False)
+    ref = np.concatenate([s_iso, s_iso.conj()])
+    got = aa.eigenvalues(near, speed, closed_loop=False)
+    assert got.size == ref.size
+    assert np.max(np.abs(got - matched(got, ref))) < 1e-6 * np.max(np.abs(ref))
+
+
+def test_the_reduced_model_keeps_the_books_values_within_its_tolerance():
+    m = rotor({"kxx": 1.0e6, "kyy": 0.8e6}, {"kxx": 1.0e6, "kyy": 0.8e6}, n_modes=10)
+    assert upper(aa.eigenvalues(m, 4000 * RPM, closed_loop=False)).imag == pytest.approx(
+        ANISOTROPIC_AT_4000, rel=TOL)
+
+
+# --- what does not take it yet -------------------------------------------------------------
+
+def test_an_analysis_that_cannot_take_anisotropy_yet_says_so_naming_the_supports():
+    m = rotor({"k": 1.0e6}, {"kxx": 1.0e6, "kyy": 0.8e6})
+    with pytest.raises(MachineError, match=r"^supports\[1\]: supports that differ in x and y"):
+        aa.campbell(m, np.linspace(0.0, 400.0, 5))
+    heavy = Machine.from_dict({**m.model_dump(exclude_unset=True), "gravity": True})
+    with pytest.raises(MachineError, match=r"aa\.eigenvalues takes it"):
+        aa.static_response(heavy)
+
+
+def test_the_complex_split_of_a_support_matrix_is_the_force_it_stands_for():
+    """The spectrum cannot tell K_minus from conj(K_minus) (a mirror image and a
+    transpose of the same machine), so the split itself is checked on forces:
+    ``m_plus q + m_minus conj(q) = (m [x, y])_x + j (m [x, y])_y`` for any x, y."""
+    from amb_model.assembly import _plus_minus
+
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        m = rng.normal(size=(2, 2)) * 1e6
+        xy = rng.normal(size=2)
+        plus, minus = _plus_minus(m)
+        q = complex(xy[0], xy[1])
+        f = m @ xy
+        assert plus * q + minus * q.conjugate() == pytest.approx(complex(f[0], f[1]),
+                                                                 rel=1e-12)
