@@ -50,9 +50,10 @@ def upper(s: np.ndarray, count: int = 6) -> np.ndarray:
     return s[np.argsort(np.abs(s))][:count]
 
 
-def real_xy_spectrum(machine: Machine, speed: float) -> np.ndarray:
-    """The independent computation: the real x/y equations of the full model (no
-    reduction), the supports' 2 x 2 matrices added as written."""
+def real_xy_matrices(machine: Machine, speed: float):
+    """The independent computation: mass, damping and stiffness of the real x/y equations
+    of the full model (no reduction, no magnetic bearings), DOFs ``[u, v]``, the
+    supports' 2 x 2 matrices added as written."""
     bare = Machine.from_dict({**machine.model_dump(exclude_unset=True), "supports": []})
     m = assemble(bare)
     M, C, G, K, Cr = (X.toarray() for X in (m.M, m.C, m.G, m.K, m.Cr))
@@ -67,8 +68,69 @@ def real_xy_spectrum(machine: Machine, speed: float) -> np.ndarray:
                                   s.damping.ravel(), strict=True):
             KK[i + a * n, i + b * n] += kv
             CC[i + a * n, i + b * n] += cv
+    return MM, CC, KK, m
+
+
+def real_xy_spectrum(machine: Machine, speed: float) -> np.ndarray:
+    """Eigenvalues of the real x/y equations (:func:`real_xy_matrices`)."""
+    MM, CC, KK, _ = real_xy_matrices(machine, speed)
+    n2 = MM.shape[0]
     A = np.block([[-la.solve(MM, CC), -la.solve(MM, KK)],
-                  [np.eye(2 * n), np.zeros((2 * n, 2 * n))]])
+                  [np.eye(n2), np.zeros((n2, n2))]])
+    return la.eigvals(A)
+
+
+def real_xy_closed_loop_spectrum(machine: Machine, speed: float) -> np.ndarray:
+    """The closed loop written in real x/y coordinates from the same pieces: every
+    bearing's negative stiffness in both directions, its x current driving the x forces
+    and its y current the y forces, and one real SISO chain (sensor, law, amplifier) per
+    axis."""
+    from amb_analysis.closed_loop import BearingLoop
+    from amb_model.amb_element import bearing_elements
+
+    MM, CC, KK, model = real_xy_matrices(machine, speed)
+    n = model.n_dofs
+    elements = bearing_elements(machine, model)
+    for e in elements:
+        Ku = e.negative_stiffness(n).toarray()
+        KK[:n, :n] += Ku
+        KK[n:, n:] += Ku
+    chains = []  # (sensor row over [u, v], force column over [u, v], SISO blocks)
+    for e, b in zip(elements, machine.magnetic_bearings, strict=True):
+        loop = BearingLoop.from_machine(b)
+        for axis in (0, 1):
+            row, col = np.zeros(2 * n), np.zeros(2 * n)
+            row[axis * n:(axis + 1) * n] = e.sensor_row(n)
+            col[axis * n:(axis + 1) * n] = e.force_per_current(n)
+            chains.append((row, col, loop))
+    n2 = 2 * n
+    sizes = [c[2].n_states for c in chains]
+    N = 2 * n2 + sum(sizes)
+    A = np.zeros((N, N))
+    Minv = la.inv(MM)
+    A[:n2, :n2], A[:n2, n2:2 * n2] = -Minv @ CC, -Minv @ KK
+    A[n2:2 * n2, :n2] = np.eye(n2)
+    r = 2 * n2
+    for (row, col, loop), k in zip(chains, sizes, strict=True):
+        sen, law, amp = loop.sensor, loop.controller, loop.amplifier
+        ks, kc = sen.n_states, law.n_states
+        js, jc, ja = slice(r, r + ks), slice(r + ks, r + ks + kc), slice(r + ks + kc, r + k)
+        y = np.zeros(N)
+        y[n2:2 * n2] = row  # measured displacement
+        vt = sen.D[0, 0] * y
+        vt[js] += sen.C[0]
+        vc = law.D[0, 0] * vt
+        vc[jc] += law.C[0]
+        i = amp.D[0, 0] * vc
+        i[ja] += amp.C[0]
+        A[js] += np.outer(sen.B[:, 0], y)
+        A[js, js] += sen.A
+        A[jc] += np.outer(law.B[:, 0], vt)
+        A[jc, jc] += law.A
+        A[ja] += np.outer(amp.B[:, 0], vc)
+        A[ja, ja] += amp.A
+        A[:n2] += np.outer(Minv @ col, i)
+        r += k
     return la.eigvals(A)
 
 
@@ -204,3 +266,28 @@ def test_the_complex_split_of_a_support_matrix_is_the_force_it_stands_for():
         f = m @ xy
         assert plus * q + minus * q.conjugate() == pytest.approx(complex(f[0], f[1]),
                                                                  rel=1e-12)
+
+
+def rig_with_a_seal() -> Machine:
+    """The test rig on its two AMBs, full model, with a cross-coupled, anisotropic seal at
+    its disk (the kind of support that destabilises forward whirl)."""
+    from pathlib import Path
+
+    rig = Machine.from_yaml(Path(__file__).resolve().parents[2]
+                            / "config/machines/rig_two_bearing.yaml")
+    d = rig.with_model(guyan=False, n_modes=None).model_dump(exclude_unset=True)
+    disk = d["rotor"]["masses"][0]["node"]
+    d["supports"] = [{"node": disk, "kxx": 2.0e5, "kyy": 5.0e4, "kxy": 3.0e4,
+                      "kyx": -8.0e4, "cxx": 40.0, "cyy": 10.0}]
+    return Machine.from_dict(d)
+
+
+@pytest.mark.parametrize("speed_rpm", [0.0, 12000.0])
+def test_the_closed_loop_with_an_anisotropic_seal_matches_the_real_xy_loop(speed_rpm):
+    m = rig_with_a_seal()
+    speed = speed_rpm * RPM
+    got = aa.eigenvalues(m, speed)
+    ref = real_xy_closed_loop_spectrum(m, speed)
+    assert got.size == ref.size
+    err = np.abs(got - matched(got, ref)) / np.maximum(np.abs(ref), 1.0)
+    assert np.max(err) < 1e-9, np.max(err)  # measured 1e-11 and 2.5e-11
