@@ -20,6 +20,8 @@ References:
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 import scipy.linalg as la
@@ -81,10 +83,17 @@ def real_xy_spectrum(machine: Machine, speed: float) -> np.ndarray:
 
 
 def real_xy_closed_loop_spectrum(machine: Machine, speed: float) -> np.ndarray:
+    """Eigenvalues of :func:`real_xy_closed_loop`."""
+    return la.eigvals(real_xy_closed_loop(machine, speed)[0])
+
+
+def real_xy_closed_loop(machine: Machine, speed: float):
     """The closed loop written in real x/y coordinates from the same pieces: every
     bearing's negative stiffness in both directions, its x current driving the x forces
     and its y current the y forces, and one real SISO chain (sensor, law, amplifier) per
-    axis."""
+    axis. Returns ``(A, force_input, displacement_output, model)``: the state matrix,
+    the map from nodal forces ``[f_u, f_v]`` to the state derivative, and the map from
+    the state to the DOFs ``[u, v]``."""
     from amb_analysis.closed_loop import BearingLoop
     from amb_model.amb_element import bearing_elements
 
@@ -131,7 +140,11 @@ def real_xy_closed_loop_spectrum(machine: Machine, speed: float) -> np.ndarray:
         A[ja, ja] += amp.A
         A[:n2] += np.outer(Minv @ col, i)
         r += k
-    return la.eigvals(A)
+    force_input = np.zeros((N, n2))
+    force_input[:n2] = Minv
+    displacement_output = np.zeros((n2, N))
+    displacement_output[:, n2:2 * n2] = np.eye(n2)
+    return A, force_input, displacement_output, model
 
 
 def matched(got: np.ndarray, ref: np.ndarray) -> np.ndarray:
@@ -246,9 +259,9 @@ def test_an_analysis_that_cannot_take_anisotropy_yet_says_so_naming_the_supports
     m = rotor({"k": 1.0e6}, {"kxx": 1.0e6, "kyy": 0.8e6})
     with pytest.raises(MachineError, match=r"^supports\[1\]: supports that differ in x and y"):
         aa.campbell(m, np.linspace(0.0, 400.0, 5))
-    heavy = Machine.from_dict({**m.model_dump(exclude_unset=True), "gravity": True})
-    with pytest.raises(MachineError, match=r"aa\.eigenvalues takes it"):
-        aa.static_response(heavy)
+    with pytest.raises(MachineError, match=r"aa\.static_response take it, the other"):
+        aa.sensitivity(m, "A", np.linspace(1.0, 100.0, 5)) if m.magnetic_bearings else \
+            aa.root_locus(m, 0.0, [0.5, 1.0])
 
 
 def test_the_complex_split_of_a_support_matrix_is_the_force_it_stands_for():
@@ -270,14 +283,13 @@ def test_the_complex_split_of_a_support_matrix_is_the_force_it_stands_for():
 
 def rig_with_a_seal() -> Machine:
     """The test rig on its two AMBs, full model, with a cross-coupled, anisotropic seal at
-    its disk (the kind of support that destabilises forward whirl)."""
+    mid-span (the kind of support that destabilises forward whirl)."""
     from pathlib import Path
 
     rig = Machine.from_yaml(Path(__file__).resolve().parents[2]
                             / "config/machines/rig_two_bearing.yaml")
     d = rig.with_model(guyan=False, n_modes=None).model_dump(exclude_unset=True)
-    disk = d["rotor"]["masses"][0]["node"]
-    d["supports"] = [{"node": disk, "kxx": 2.0e5, "kyy": 5.0e4, "kxy": 3.0e4,
+    d["supports"] = [{"node": rig.n_nodes // 2, "kxx": 2.0e5, "kyy": 5.0e4, "kxy": 3.0e4,
                       "kyx": -8.0e4, "cxx": 40.0, "cyy": 10.0}]
     return Machine.from_dict(d)
 
@@ -290,4 +302,67 @@ def test_the_closed_loop_with_an_anisotropic_seal_matches_the_real_xy_loop(speed
     ref = real_xy_closed_loop_spectrum(m, speed)
     assert got.size == ref.size
     err = np.abs(got - matched(got, ref)) / np.maximum(np.abs(ref), 1.0)
-    assert np.max(err) < 1e-9, np.max(err)  # measured 1e-11 and 2.5e-11
+    assert np.max(err) < 1e-8, np.max(err)  # measured 2.9e-9 at most (near-double roots)
+
+
+def seal_rig_with_unbalance(gravity: bool = False) -> Machine:
+    m = rig_with_a_seal()
+    d = m.model_dump(exclude_unset=True)
+    d["unbalance"] = [{"node": m.n_nodes // 2 - 2, "me": 2.0e-5, "phase": 0.7}]
+    d["gravity"] = gravity
+    return Machine.from_dict(d)
+
+
+def test_unbalance_orbits_are_ellipses_that_match_the_real_xy_loop():
+    """Z+ and Z- against the real x/y loop forced by f_x = Re(F e^{jwt}),
+    f_y = Im(F e^{jwt}): Z+ = (X + j Y)/2, Z- = (conj X + j conj Y)/2."""
+    from amb_model.loads import unbalance_force
+
+    m = seal_rig_with_unbalance()
+    speeds = np.array([300.0, 900.0, 1500.0, 2500.0])
+    nodes = list(range(m.n_nodes))
+    r = aa.unbalance_response(m, speeds, nodes)
+    assert r.elliptical
+    for i, w in enumerate(speeds):
+        A, Bf, Cq, model = real_xy_closed_loop(m, w)
+        F = w**2 * unbalance_force(m, model)  # complex, per DOF
+        with warnings.catch_warnings():  # the unbalanced real matrix: rcond ~1e-18
+            warnings.simplefilter("ignore", la.LinAlgWarning)
+            X = la.solve(1j * w * np.eye(A.shape[0]) - A, Bf @ np.concatenate([F, -1j * F]))
+        q = Cq @ X
+        n = model.n_dofs
+        t = model.translation_dofs
+        Xu, Yv = q[:n][t], q[n:][t]
+        zp, zm = (Xu + 1j * Yv) / 2, (Xu.conj() + 1j * Yv.conj()) / 2
+        scale = np.max(np.abs(zp))
+        assert np.max(np.abs(r.forward[i] - zp)) < 1e-8 * scale
+        assert np.max(np.abs(r.backward[i] - zm)) < 1e-8 * scale
+        assert np.max(np.abs(r.backward[i])) > 1e-3 * scale  # the orbits really are ellipses
+    assert r.major_semi_axis == pytest.approx(np.abs(r.forward) + np.abs(r.backward))
+    assert np.all(r.minor_semi_axis <= r.major_semi_axis)
+    assert np.array_equal(r.amplitude, r.major_semi_axis)
+
+
+def test_an_isotropic_unbalance_response_has_circular_orbits_bit_for_bit():
+    from pathlib import Path
+
+    rig = Machine.from_yaml(Path(__file__).resolve().parents[2]
+                            / "config/machines/rig_two_bearing.yaml")
+    r = aa.unbalance_response(rig, np.array([500.0, 1500.0]), [0, 3])
+    assert not r.elliptical and not np.any(r.backward)
+    assert np.array_equal(r.amplitude, np.abs(r.displacement))
+    assert np.array_equal(r.minor_semi_axis, r.major_semi_axis)
+
+
+def test_the_static_deflection_with_an_anisotropic_seal_matches_the_real_xy_loop():
+    m = seal_rig_with_unbalance(gravity=True)
+    got = aa.static_response(m)
+    A, Bf, Cq, model = real_xy_closed_loop(m, 0.0)
+    from amb_model.loads import static_force
+
+    F = static_force(m, model)
+    q = Cq @ la.solve(-A, Bf @ np.concatenate([F.real, F.imag]))
+    n = model.n_dofs
+    z = q[:n][model.translation_dofs] + 1j * q[n:][model.translation_dofs]
+    assert np.max(np.abs(got.displacement - z)) < 1e-8 * np.max(np.abs(z))
+    assert np.max(np.abs(z.real)) > 1e-3 * np.max(np.abs(z))  # the seal's kyx pushes in x

@@ -144,11 +144,12 @@ def run_unbalance(machine, args, parser, out):
         crit = campbell(machine, speeds * RPM).critical_speeds / RPM
     rows = [[p["node"], f"{p['amplitude_m'] * 1e6:.3g}", f"{p['speed_rpm']:.0f}"]
             for p in result.peaks()]
-    imax = np.abs(result.current).max(axis=0) if result.current.size else []
+    imax = result.current_amplitude.max(axis=0) if result.current.size else []
     lines = [f"{machine.name}: unbalance response, {speeds[0]:.0f}-{speeds[-1]:.0f} rpm, "
              f"{speeds.size} speeds",
              sweep_verdict(result.stable, result.least_decay, result.speeds),
-             table(rows, ["node", "peak |Z| 0-peak [um]", "at [rpm]"]),
+             table(rows, ["node", "peak major semi-axis 0-peak [um]" if result.elliptical
+                          else "peak |Z| 0-peak [um]", "at [rpm]"]),
              "Peak control current (0-peak): " + (", ".join(
                  f"{b} {i:.3g} A" for b, i in zip(result.bearings, imax, strict=True)) or "-"),
              "Critical speeds: " + (", ".join(f"{c:.0f} rpm" for c in crit) or "none")]

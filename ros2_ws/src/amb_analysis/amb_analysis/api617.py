@@ -277,7 +277,7 @@ def api617(machine: Machine, speeds, operating_speed_range_rpm: tuple[float, flo
     for k, b in enumerate(bearings):
         j = all_nodes.index(b.actuator_node)
         peak_scaled = float(resp.amplitude[:, j].max() * scale)
-        sensor = np.abs(resp.sensor_displacement[:, k])
+        sensor = resp.sensor_amplitude[:, k]
         own = float(sensor[in_range].max()) if in_range.any() else float("nan")
         pp = 2.0 * own * scale  # the scaled response, peak-peak, in the operating range
         row = {"bearing": b.name, "actuator_node": b.actuator_node,

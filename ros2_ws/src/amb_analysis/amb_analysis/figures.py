@@ -426,7 +426,7 @@ def unbalance_figure(result, critical_speeds_rpm=None) -> Figure:
                     **style)
         pax.plot(rpm[positive], result.phase_deg[positive, j], **style)
     for j, name in enumerate(result.bearings):
-        iax.plot(rpm, np.abs(result.current[:, j]), color=_COLOURS[j % len(_COLOURS)],
+        iax.plot(rpm, result.current_amplitude[:, j], color=_COLOURS[j % len(_COLOURS)],
                  linestyle=_DASHES[j % len(_DASHES)], linewidth=1.5, label=f"bearing {name}")
     for peak in result.peaks():
         ax.plot(peak["speed_rpm"], peak["amplitude_m"] * 1e6, "v", color="k", markersize=5)

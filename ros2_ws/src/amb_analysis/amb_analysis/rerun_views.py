@@ -161,13 +161,14 @@ def log_root_locus(result, recording=None) -> None:
 
 
 def log_unbalance_response(result, recording=None) -> None:
-    """|Z| [um] per node and |i_c| [A] per bearing on ``spin_speed_rpm``."""
+    """0-peak amplitude [um] per node (the orbit's major semi-axis) and 0-peak current
+    [A] per bearing on ``spin_speed_rpm``."""
     rpm, keep = _unique_sequence(result.speeds * RPM_PER_RAD_S)
     amp = result.amplitude[keep] * 1e6
     for j, node in enumerate(result.nodes):
         _series(f"unbalance/amplitude_um/node_{node:02d}", "spin_speed_rpm", rpm, amp[:, j],
                 f"node {node}", _PALETTE[j % len(_PALETTE)], recording)
-    current = np.abs(result.current[keep])
+    current = result.current_amplitude[keep]
     for j, name in enumerate(result.bearings):
         _series(f"unbalance/current_a/{name}", "spin_speed_rpm", rpm, current[:, j],
                 f"bearing {name} current", _PALETTE[j % len(_PALETTE)], recording)

@@ -24,12 +24,19 @@ def _stable(flags) -> np.ndarray:
     return np.asarray(flags, dtype=bool)
 
 
+def _major(forward: np.ndarray, backward: np.ndarray) -> np.ndarray:
+    """Major semi-axis ``|Z+| + |Z-|`` of the orbit ``Z+ e^{jwt} + Z- e^{-jwt}`` [m]."""
+    return np.abs(forward) + np.abs(backward)
+
+
 @dataclass(frozen=True)
 class UnbalanceResponse:
-    """Complex amplitudes of z = Z e^{j Omega t} against spin speed.
+    """Complex amplitudes of ``z = Z+ e^{j Omega t} + Z- e^{-j Omega t}`` against spin
+    speed (``displacement`` is ``Z+``; ``Z-`` is zero unless supports differ in x and y).
 
-    ``|Z|`` is the radius of the (circular) orbit: the 0-peak amplitude of x and of y
-    (peak-to-peak is ``2 |Z|``). An amplitude at a speed where the loop is unstable
+    ``amplitude`` is the major semi-axis of the orbit, ``|Z+| + |Z-|``: the largest 0-peak
+    excursion in any direction (for a circular orbit its radius, the amplitude of x and of
+    y; peak-to-peak is twice it). An amplitude at a speed where the loop is unstable
     (``stable[i]`` false) is the formal steady state, which the machine never reaches.
     """
 
@@ -43,6 +50,20 @@ class UnbalanceResponse:
     least_damped: np.ndarray = field(default=None, repr=False)  # complex s per speed [1/s]
     clearances: tuple[float | None, ...] = ()  # m, auxiliary-bearing clearance per bearing
     loop_stable: np.ndarray = field(default=None, repr=False)  # bool per speed
+    # Z- of each output [m, m, A]; not given (an isotropic machine): zeros, circular orbits
+    backward: np.ndarray = field(default=None, repr=False)
+    sensor_backward: np.ndarray = field(default=None, repr=False)
+    current_backward: np.ndarray = field(default=None, repr=False)
+    elliptical: bool = field(init=False, repr=False)  # Z- given: supports differ in x and y
+
+    def __post_init__(self) -> None:
+        self_set = object.__setattr__  # frozen: fill the defaults once
+        self_set(self, "elliptical", self.backward is not None)
+        for name, like in (("backward", self.displacement),
+                           ("sensor_backward", self.sensor_displacement),
+                           ("current_backward", self.current)):
+            if getattr(self, name) is None:
+                self_set(self, name, np.zeros_like(like))
 
     @property
     def stable(self) -> np.ndarray:
@@ -51,14 +72,46 @@ class UnbalanceResponse:
         return _stable(self.loop_stable)
 
     @property
+    def forward(self) -> np.ndarray:
+        """``Z+`` [m]: the forward-whirling part of the orbit (``displacement``)."""
+        return self.displacement
+
+    @property
+    def major_semi_axis(self) -> np.ndarray:
+        """``|Z+| + |Z-|`` [m], the orbit ellipse's major semi-axis."""
+        return _major(self.displacement, self.backward)
+
+    @property
+    def minor_semi_axis(self) -> np.ndarray:
+        """``| |Z+| - |Z-| |`` [m], the minor semi-axis (0: a straight-line orbit)."""
+        return np.abs(np.abs(self.displacement) - np.abs(self.backward))
+
+    @property
+    def forward_whirl(self) -> np.ndarray:
+        """Per speed and node: the orbit is run forward (``|Z+| >= |Z-|``)."""
+        return np.abs(self.displacement) >= np.abs(self.backward)
+
+    @property
+    def sensor_amplitude(self) -> np.ndarray:
+        """Major semi-axis of the orbit at each bearing's sensor [m]."""
+        return _major(self.sensor_displacement, self.sensor_backward)
+
+    @property
+    def current_amplitude(self) -> np.ndarray:
+        """0-peak amplitude of the larger of each bearing's x and y currents [A]: the
+        major semi-axis of the current's complex orbit."""
+        return _major(self.current, self.current_backward)
+
+    @property
     def least_decay(self) -> np.ndarray:
         """Per speed: the least decay rate -Re s of the loop [1/s]."""
         return -np.real(self.least_damped)
 
     @property
     def amplitude(self) -> np.ndarray:
-        """|Z| [m], 0-peak: radius of the circular orbit at each node."""
-        return np.abs(self.displacement)
+        """0-peak [m]: the orbit's major semi-axis at each node (the radius of a circular
+        orbit)."""
+        return self.major_semi_axis
 
     @property
     def phase_deg(self) -> np.ndarray:
@@ -78,21 +131,30 @@ class UnbalanceResponse:
     def summary(self) -> dict[str, Any]:
         return {"machine": self.machine_name, "stable_everywhere": bool(np.all(self.stable)),
                 "stable": self.stable.tolist(), "least_decay": self.least_decay.tolist(),
-                "amplitude": "0-peak (orbit radius) [m]", "peaks": self.peaks(),
-                "max_current_A": float(np.abs(self.current).max()) if self.current.size else 0.0}
+                "amplitude": "0-peak (major semi-axis of the orbit) [m]",
+                "peaks": self.peaks(),
+                "max_current_A": (float(self.current_amplitude.max()) if self.current.size
+                                  else 0.0)}
 
     def to_json(self, path: str | Path) -> Path:
+        extra = {} if not self.elliptical else {
+            "backward": self.backward, "major_semi_axis": self.major_semi_axis,
+            "minor_semi_axis": self.minor_semi_axis, "current_backward": self.current_backward}
         return export.write_json(path, {**self.summary(), "speeds": self.speeds,
                                         "nodes": list(self.nodes),
                                         "displacement": self.displacement,
-                                        "bearings": list(self.bearings), "current": self.current})
+                                        "bearings": list(self.bearings), "current": self.current,
+                                        **extra})
 
     def to_csv(self, path: str | Path) -> Path:
         header, cols = [], []
         for j, node in enumerate(self.nodes):
             z = self.displacement[:, j]
             header += [f"node{node}_amp_m", f"node{node}_phase_rad"]
-            cols += [np.abs(z), np.angle(z)]
+            cols += [self.amplitude[:, j], np.angle(z)]
+            if self.elliptical:
+                header += [f"node{node}_minor_m", f"node{node}_backward_phase_rad"]
+                cols += [self.minor_semi_axis[:, j], np.angle(self.backward[:, j])]
         return export.write_csv(path, ["speed_rad_s", "speed_rpm", "stable", *header],
                                 [self.speeds, self.speeds * RPM_PER_RAD_S,
                                  self.stable.astype(float), *cols])
@@ -188,9 +250,11 @@ def unbalance_response(machine: Machine, speeds, nodes=None, progress=None,
     method = modal_response.check_method(method)
     nodes = _nodes(machine, nodes)
     speeds = arguments.sweep("speeds", speeds)
-    loop = closed_loop(machine)
+    loop = closed_loop(machine, anisotropic=True)
     b = loop.B_force @ loop.unbalance_force(machine)  # once per sweep
     out = np.vstack([loop.C_nodes[list(nodes)], loop.C_sensor, loop.C_current])
+    if loop.A_conj is not None:
+        return _anisotropic_unbalance(machine, loop, speeds, nodes, b, out, method, progress)
     eye = np.eye(loop.n_states)
 
     def direct(w: float) -> np.ndarray:
@@ -237,15 +301,58 @@ def unbalance_response(machine: Machine, speeds, nodes=None, progress=None,
     )
 
 
+def _anisotropic_unbalance(machine: Machine, loop, speeds: np.ndarray, nodes, b: np.ndarray,
+                           out: np.ndarray, method: str, progress) -> UnbalanceResponse:
+    """Supports that differ in x and y: one solve per speed of the model of
+    ``[zeta, conj(zeta)]`` forced by ``[b, 0] e^{j Omega t}`` (its conjugate forcing
+    ``[0, conj(b)] e^{-j Omega t}`` gives the conjugate answer). ``Z+`` is read from the
+    ``zeta`` half, ``Z-`` is the conjugate of what the ``conj(zeta)`` half reads."""
+    if method == "modal":
+        raise ValueError("method: 'modal' is not available with anisotropic supports (the "
+                         "response is solved directly at each speed); use 'auto' or 'direct'")
+    n = loop.n_states
+    eye = np.eye(2 * n)
+    rhs = np.concatenate([b, np.zeros_like(b)])
+    forward = np.empty((speeds.size, out.shape[0]), dtype=complex)
+    backward = np.empty_like(forward)
+    with sweep_warnings("unbalance_response"):
+        for i, w in enumerate(speeds):
+            try:
+                w2 = la.solve(1j * w * eye - loop.real_A(w), w**2 * rhs, check_finite=False)
+            except la.LinAlgError:
+                raise MachineError(f"unbalance: the loop is singular at {w:.6g} rad/s (an "
+                                   "undamped mode exactly at the spin speed)") from None
+            forward[i], backward[i] = out @ w2[:n], (out @ w2[n:]).conj()
+            if progress is not None:
+                progress(i + 1, speeds.size)
+    nn, nb = len(nodes), len(loop.loops)
+    stability = loop_stability(loop, speeds)
+    return UnbalanceResponse(
+        speeds=speeds, nodes=nodes,
+        displacement=forward[:, :nn], sensor_displacement=forward[:, nn:nn + nb],
+        current=forward[:, nn + nb:],
+        bearings=tuple(bl.name for bl in loop.loops), machine_name=machine.name,
+        least_damped=stability.least_damped,
+        clearances=tuple(bm.clearance for bm in machine.magnetic_bearings),
+        loop_stable=stability.stable,
+        backward=backward[:, :nn], sensor_backward=backward[:, nn:nn + nb],
+        current_backward=backward[:, nn + nb:],
+    )
+
+
 def static_response(machine: Machine, speed: float = 0.0) -> StaticResponse:
     """Solve -A_CL(Omega) zeta = B F_n (eq. 26): static loads and gravity, integral action
     honoured (A_CL depends on speed through rotating damping)."""
     speed = arguments.value("speed", speed)
-    loop = closed_loop(machine)
+    loop = closed_loop(machine, anisotropic=True)
     f = loop.static_force(machine)
     stability = loop_stability(loop, [speed])
+    b = loop.B_force @ f
     try:
-        zeta = la.solve(-loop.A(speed), loop.B_force @ f)
+        if loop.A_conj is None:
+            zeta = la.solve(-loop.A(speed), b)
+        else:  # 0 = A zeta + A_conj conj(zeta) + b, with its conjugate: one real equilibrium
+            zeta = la.solve(-loop.real_A(speed), np.concatenate([b, b.conj()]))[:loop.n_states]
     except la.LinAlgError:
         raise MachineError("static response: A_CL is singular (an unsuspended rigid-body "
                            "mode?)") from None

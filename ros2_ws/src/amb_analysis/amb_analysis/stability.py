@@ -43,12 +43,13 @@ class LoopStability:
 
 
 def loop_stability(loop: ClosedLoop, speeds) -> LoopStability:
-    """Eigenvalues of ``loop.A(speed)`` at each of ``speeds`` [rad/s]."""
+    """Eigenvalues of the loop at each of ``speeds`` [rad/s] (``loop.real_A``: the real
+    system's, anisotropic supports included)."""
     speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
     least = np.empty(speeds.size, dtype=complex)
     stable = np.empty(speeds.size, dtype=bool)
     for i, w in enumerate(speeds):
-        s = la.eigvals(loop.A(w), check_finite=False, overwrite_a=True)
+        s = la.eigvals(loop.real_A(w), check_finite=False, overwrite_a=True)
         least[i] = s[np.argmax(s.real)]
         stable[i] = not np.any(growing(s))
     return LoopStability(speeds, least, stable)
