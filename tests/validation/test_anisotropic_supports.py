@@ -256,12 +256,13 @@ def test_the_reduced_model_keeps_the_books_values_within_its_tolerance():
 # --- what does not take it yet -------------------------------------------------------------
 
 def test_an_analysis_that_cannot_take_anisotropy_yet_says_so_naming_the_supports():
-    m = rotor({"k": 1.0e6}, {"kxx": 1.0e6, "kyy": 0.8e6})
-    with pytest.raises(MachineError, match=r"^supports\[1\]: supports that differ in x and y"):
-        aa.campbell(m, np.linspace(0.0, 400.0, 5))
+    m = rig_with_a_seal()
+    with pytest.raises(MachineError, match=r"^supports\[0\]: supports that differ in x and y"):
+        aa.root_locus(m, 0.0, [0.5, 1.0])
     with pytest.raises(MachineError, match=r"aa\.static_response take it, the other"):
-        aa.sensitivity(m, "A", np.linspace(1.0, 100.0, 5)) if m.magnetic_bearings else \
-            aa.root_locus(m, 0.0, [0.5, 1.0])
+        aa.sensitivity(m, "A", np.linspace(1.0, 100.0, 5))
+    with pytest.raises(MachineError, match=r"the sampled loop and the twin do not yet"):
+        aa.discrete_eigenvalues(m, 0.0, 1e-4)
 
 
 def test_the_complex_split_of_a_support_matrix_is_the_force_it_stands_for():
@@ -366,3 +367,66 @@ def test_the_static_deflection_with_an_anisotropic_seal_matches_the_real_xy_loop
     z = q[:n][model.translation_dofs] + 1j * q[n:][model.translation_dofs]
     assert np.max(np.abs(got.displacement - z)) < 1e-8 * np.max(np.abs(z))
     assert np.max(np.abs(z.real)) > 1e-3 * np.max(np.abs(z))  # the seal's kyx pushes in x
+
+
+# --- Campbell ------------------------------------------------------------------------------
+
+def test_campbell_of_anisotropic_bearings_follows_the_book_with_the_orbit_direction():
+    """Example 5.9.2 swept to 4000 rev/min: every whirl is Im s > 0; at 4000 rev/min the
+    lower line of each pair whirls backward and the upper forward (the book's Campbell
+    diagram), and the six lowest lines end at the book's frequencies."""
+    m = rotor({"kxx": 1.0e6, "kyy": 0.8e6}, {"kxx": 1.0e6, "kyy": 0.8e6})
+    c = aa.campbell(m, np.linspace(0.0, 4000 * RPM, 41))
+    assert c.backward_share is not None
+    assert np.all(c.whirl[:, [j for j, k in enumerate(c.kind) if not k.startswith("real")]]
+                  > 0)
+    end = c.eigenvalues[-1]
+    lowest = np.argsort(end.imag)[:6]
+    assert end[lowest].imag == pytest.approx(ANISOTROPIC_AT_4000, rel=TOL)
+    kinds = [c.kind_at(40, int(j)).split()[0] for j in lowest]
+    assert kinds == ["backward", "forward"] * 3
+    # each line is one tracked mode: the same frequencies as the spectrum at every speed
+    for i in (10, 25):
+        ref = upper(aa.eigenvalues(m, c.speeds[i], closed_loop=False), 6).imag
+        assert np.sort(c.whirl[i])[:6] == pytest.approx(ref, rel=1e-9)
+
+
+def test_only_forward_whirl_makes_a_critical_speed_with_anisotropic_bearings():
+    m = rotor({"kxx": 1.0e6, "kyy": 0.8e6}, {"kxx": 1.0e6, "kyy": 0.8e6})
+    c = aa.campbell(m, np.linspace(0.0, 1200 * RPM, 61))
+    # the lowest pair meets 1x near 82.5 rad/s (backward) and 86.7 rad/s (forward)
+    crit = c.critical_speeds
+    assert crit.size >= 1
+    assert np.min(np.abs(crit - 86.7)) < 0.5
+    assert np.min(np.abs(crit - 82.5)) > 2.0
+    for r in c.crossings():
+        i = int(np.argmin(np.abs(c.speeds - r["speed"])))
+        assert c.kind_at(i, r["mode"]).startswith("forward")
+
+
+def test_a_vanishing_anisotropy_gives_the_isotropic_campbell():
+    """kyy = kxx (1 - 1e-9): the same lines as the complex model, with backward whirl read
+    from the orbit instead of the sign of Im s."""
+    speeds = np.linspace(0.0, 4000 * RPM, 21)
+    iso = aa.campbell(rotor({"k": 1.0e6}, {"k": 1.0e6}, guyan=True, n_modes=8), speeds)
+    near = aa.campbell(rotor({"kxx": 1.0e6, "kyy": 1.0e6 * (1 - 1e-9)}, {"k": 1.0e6},
+                             guyan=True, n_modes=8), speeds)
+    assert near.eigenvalues.shape == iso.eigenvalues.shape
+    for i in (5, 20):  # away from rest, where the pairs are apart
+        want = sorted((round(abs(w), 3), iso.kind_at(i, j).split()[0])
+                      for j, w in enumerate(iso.whirl[i]))
+        got = sorted((round(abs(w), 3), near.kind_at(i, j).split()[0])
+                     for j, w in enumerate(near.whirl[i]))
+        assert got == want
+
+
+def test_campbell_of_the_rig_with_an_anisotropic_seal_is_the_upper_half_spectrum():
+    m = rig_with_a_seal()
+    c = aa.campbell(m, np.linspace(0.0, 12000 * RPM, 7))
+    for i in (0, 6):
+        s = aa.eigenvalues(m, c.speeds[i])
+        tiny = 1e-3 * np.abs(s)
+        want = np.sort_complex(s[(s.imag > tiny) | (np.abs(s.imag) <= tiny)])
+        got = np.sort_complex(c.eigenvalues[i])
+        assert got.size == want.size
+        assert np.max(np.abs(got - matched(got, want)) / np.maximum(np.abs(want), 1.0)) < 1e-8

@@ -21,6 +21,8 @@ from .units import RPM_PER_RAD_S
 #: margin needed); for one mode AF = 1/(2 zeta) near resonance, so AF 2.5 is zeta 0.2. The
 #: well-damped controller modes of an AMB loop (zeta near 1) cross 1x but are not critical.
 CRITICAL_DAMPING_RATIO = 0.2
+#: An orbit whose backward share is within this of 1/2 is a straight line (no direction).
+ORBIT_TIE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -36,6 +38,10 @@ class Campbell:
     kind: tuple[str, ...]  # per column, e.g. "forward mechanical"
     controller_share: np.ndarray = field(repr=False)  # (n, k) participation in loop states
     machine_name: str = "machine"
+    # (n, k): share of each mode's orbit that whirls backward, for a machine whose supports
+    # differ in x and y (every whirl is then Im s > 0, the direction is in the orbit);
+    # None for an isotropic machine (Im s < 0 is backward whirl)
+    backward_share: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def whirl(self) -> np.ndarray:
@@ -78,13 +84,34 @@ class Campbell:
         """Modes (columns) that grow at some speed of the sweep."""
         return [int(j) for j in np.flatnonzero(np.any(growing(self.eigenvalues), axis=0))]
 
+    def orbit_direction(self) -> np.ndarray | None:
+        """(n, k) with anisotropic supports: +1 where a mode's orbit runs forward, -1
+        backward, 0 where it is a straight line (forward and backward parts equal within
+        0.1 %, e.g. at rest); None for an isotropic machine."""
+        if self.backward_share is None:
+            return None
+        b = self.backward_share
+        return np.where(b < 0.5 - ORBIT_TIE, 1, np.where(b > 0.5 + ORBIT_TIE, -1, 0))
+
     def kind_at(self, i: int, j: int) -> str:
-        """Kind of mode ``j`` at ``speeds[i]``: "real ..." where it does not oscillate."""
-        return kind_at(self.kind[j], complex(self.eigenvalues[i, j]))
+        """Kind of mode ``j`` at ``speeds[i]``: "real ..." where it does not oscillate;
+        with anisotropic supports, forward or backward by the orbit there (the mode's own
+        kind where the orbit is a straight line)."""
+        kind = self.kind[j]
+        direction = self.orbit_direction()
+        if direction is not None and not kind.startswith("real") and direction[i, j] != 0:
+            word = "forward" if direction[i, j] > 0 else "backward"
+            kind = f"{word} {kind.split(' ', 1)[-1]}"
+        return kind_at(kind, complex(self.eigenvalues[i, j]))
+
+    def forward_at(self, i: int, j: int) -> bool:
+        """Mode ``j`` whirls forward at ``speeds[i]`` (its orbit, or the sign of Im s)."""
+        return self.kind_at(i, j).startswith("forward")
 
     def _crossings(self) -> list[tuple[float, int]]:
-        """(speed, column) where a line with Im s > 0 meets Im s = Omega: a sign change of
-        Im s - Omega between sweep points (interpolated), or an exact hit at a point.
+        """(speed, column) where a forward-whirling line (Im s > 0, and with anisotropic
+        supports a forward orbit at the nearer sweep point) meets Im s = Omega: a sign
+        change of Im s - Omega between sweep points (interpolated), or an exact hit.
         Whirl below 1e-5 of the top sweep speed counts as none: the round-off whirl of a
         free rotor's rigid-body eigenvalues is no critical speed."""
         out = []
@@ -101,7 +128,8 @@ class Campbell:
                 else:
                     continue
                 speed = W[i] + t * (W[i + 1] - W[i])
-                if w[i, j] + t * (w[i + 1, j] - w[i, j]) > tiny:
+                if w[i, j] + t * (w[i + 1, j] - w[i, j]) > tiny and \
+                        self.forward_at(i if t < 0.5 else i + 1, j):
                     out.append((float(speed), j))
         return sorted(out)
 
@@ -286,13 +314,52 @@ class RootLocus:
 
 def _sweep(machine: Machine, speeds, progress=None, workers: int | None = None):
     speeds = arguments.sweep("speeds", speeds, ascending=True)
-    loop = closed_loop(machine)
+    loop = closed_loop(machine, anisotropic=True)
+    if loop.A_conj is not None:
+        return _anisotropic_sweep(loop, speeds, progress, workers)
     modes = track_modes(loop.A0, loop.A1, speeds, loop.controller_states,
                         n_velocity=loop.plant.n_modes, scaling=loop.scaling,
                         progress=progress, workers=_workers(workers))
     order = mode_order(modes.eigenvalues[0])  # mode numbers: see tracking.mode_order
     eig, share = modes.eigenvalues[:, order], modes.controller_share[:, order]
-    return speeds, eig, share, mode_kinds(eig, share)
+    return speeds, eig, share, mode_kinds(eig, share), None
+
+
+def _anisotropic_sweep(loop, speeds: np.ndarray, progress, workers):
+    """Supports that differ in x and y: the modes of ``[zeta, conj(zeta)]``, tracked with
+    the states reordered (modal velocities of both halves, then the displacements of both,
+    then the loop states of both), so the correlation sees the whole orbit. Every
+    oscillating mode appears there twice, as ``s`` and ``conj(s)``; the column with
+    ``Im s > 0`` is kept, its whirl direction read from its orbit (backward share), and
+    every non-oscillating column is kept. A column is forward or backward by the majority
+    of its points; :meth:`Campbell.kind_at` gives the direction at each point."""
+    n, nv = loop.n_states, loop.plant.n_modes
+    Z = np.zeros((n, n), dtype=complex)
+    A0 = np.block([[loop.A0, loop.A_conj], [loop.A_conj.conj(), loop.A0.conj()]])
+    A1 = np.block([[loop.A1, Z], [Z, loop.A1.conj()]])
+    half = np.arange(n)
+    order = np.concatenate([half[:nv], n + half[:nv], half[nv:2 * nv], n + half[nv:2 * nv],
+                            half[2 * nv:], n + half[2 * nv:]])
+    A0, A1 = A0[np.ix_(order, order)], A1[np.ix_(order, order)]
+    scaling = np.concatenate([loop.scaling, loop.scaling])[order]
+    modes = track_modes(A0, A1, speeds, slice(4 * nv, 2 * n), n_velocity=2 * nv,
+                        scaling=scaling, progress=progress, workers=_workers(workers),
+                        halves=(slice(2 * nv, 3 * nv), slice(3 * nv, 4 * nv)))
+    s = modes.eigenvalues
+    tiny = 1e-3 * np.maximum(np.median(np.abs(s), axis=0), 1e-12)
+    keep = np.flatnonzero((np.median(s.imag, axis=0) > tiny)
+                          | (np.abs(np.median(s.imag, axis=0)) <= tiny))
+    eig, share = s[:, keep], modes.controller_share[:, keep]
+    back = modes.backward_share[:, keep]
+    first = mode_order(eig[0])
+    eig, share, back = eig[:, first], share[:, first], back[:, first]
+    kinds = []
+    for j, kind in enumerate(mode_kinds(eig, share)):
+        if not kind.startswith("real"):
+            backward = np.sum(back[:, j] > 0.5 + ORBIT_TIE) > np.sum(back[:, j] < 0.5 - ORBIT_TIE)
+            kind = f"{'backward' if backward else 'forward'} {kind.split(' ', 1)[-1]}"
+        kinds.append(kind)
+    return speeds, eig, share, tuple(kinds), back
 
 
 def _workers(workers: int | None) -> int | None:
@@ -304,14 +371,14 @@ def campbell(machine: Machine, speeds, progress=None, workers: int | None = None
 
     The eigenproblems are solved in batches (stacked LAPACK calls) over ``workers``
     threads (default: every core this process may use; 1 = this thread only)."""
-    speeds, eig, share, kinds = _sweep(machine, speeds, progress, workers)
-    return Campbell(speeds, eig, kinds, share, machine.name)
+    speeds, eig, share, kinds, back = _sweep(machine, speeds, progress, workers)
+    return Campbell(speeds, eig, kinds, share, machine.name, back)
 
 
 def eigen_loci(machine: Machine, speeds, progress=None, workers: int | None = None) -> EigenLoci:
     """Velocity eigen loci over ``speeds`` [rad/s]: Campbell data for Im s vs Re s plots."""
-    speeds, eig, share, kinds = _sweep(machine, speeds, progress, workers)
-    return EigenLoci(speeds, eig, kinds, share, machine.name)
+    speeds, eig, share, kinds, back = _sweep(machine, speeds, progress, workers)
+    return EigenLoci(speeds, eig, kinds, share, machine.name, back)
 
 
 def root_locus(machine: Machine, speed: float, gains, progress=None,

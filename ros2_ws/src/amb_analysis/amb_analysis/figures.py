@@ -74,13 +74,41 @@ def _mode_style(kind: str, colour_index: int) -> dict:
     return style
 
 
+def _direction_parts(result, j: int, style: dict) -> list[tuple[np.ndarray, dict]]:
+    """Where mode ``j`` is drawn with which style: the whole sweep in its own style, or,
+    when its orbit changes direction along the sweep (anisotropic supports), the forward
+    stretches solid and the backward ones dashed (each stretch with its end points, so
+    the line stays continuous)."""
+    n = result.speeds.size
+    direction = result.orbit_direction()
+    if direction is None or "controller" in result.kind[j] or result.kind[j].startswith("real"):
+        return [(np.ones(n, dtype=bool), style)]
+    if not (np.any(direction[:, j] > 0) and np.any(direction[:, j] < 0)):
+        return [(np.ones(n, dtype=bool), style)]
+    back = direction[:, j] < 0
+    parts = []
+    for mask, dash in ((~back, "-"), (back, "--")):
+        grown = mask.copy()
+        grown[1:] |= mask[:-1]
+        grown[:-1] |= mask[1:]
+        parts.append((grown, {**style, "linestyle": dash}))
+    return parts
+
+
 def _mode_label(result, j: int) -> str:
     """``FW 48 Hz (mode 3)``; a mode that does not oscillate at the first speed is
-    ``real, decay 123 1/s (mode 3)``."""
+    ``real, decay 123 1/s (mode 3)``. With anisotropic supports the direction is the
+    mode's over most of the sweep (at rest its orbit may be a straight line), and
+    ``FW/BW`` when it changes along the sweep."""
     kind = result.kind_at(0, j)
     if kind.startswith("real"):
         return f"real, decay {result.decay[0, j]:.3g} 1/s (mode {j})"
     direction = {"forward": "FW", "backward": "BW"}[kind.split()[0]]
+    along = result.orbit_direction()
+    if along is not None:
+        mixed = np.any(along[:, j] > 0) and np.any(along[:, j] < 0)
+        direction = "FW/BW" if mixed else \
+            {"forward": "FW", "backward": "BW"}[result.kind[j].split()[0]]
     return f"{direction} {abs(result.whirl_hz[0, j]):.0f} Hz (mode {j})"
 
 
@@ -135,10 +163,14 @@ def campbell_figure(result, max_whirl_hz: float | None = None) -> Figure:
             # forward and backward of one shape share a colour: pair them by rest frequency
             colour_index.setdefault(key, len(colour_index))
         style = _mode_style(kind, colour_index.get(key, 0))
-        (line,) = ax.plot(rpm, np.abs(result.whirl_hz[:, j]), **style)
-        if fax is not None and j in far:
-            fax.plot(rpm, np.abs(result.whirl_hz[:, j]), **style)
-        dax.plot(rpm, result.decay[:, j], **style)
+        line = None  # the legend's handle: the first stretch drawn
+        for part, part_style in _direction_parts(result, j, style):
+            whirl = np.where(part, np.abs(result.whirl_hz[:, j]), np.nan)
+            (drawn,) = ax.plot(rpm, whirl, **part_style)
+            line = line or drawn
+            if fax is not None and j in far:
+                fax.plot(rpm, whirl, **part_style)
+            dax.plot(rpm, np.where(part, result.decay[:, j], np.nan), **part_style)
         if "controller" not in kind:
             handles.append(line)
             labels.append(_mode_label(result, j))

@@ -26,6 +26,9 @@ class TrackedModes:
     params: np.ndarray  # (n,)
     eigenvalues: np.ndarray  # (n, k) complex, column j is one mode
     controller_share: np.ndarray  # (n, k) in [0, 1]
+    # (n, k) in [0, 1]: share of the orbit that whirls backward (|Z-|^2 / (|Z+|^2 + |Z-|^2)
+    # of the modal displacements), when the states hold q and conj(q) (else None)
+    backward_share: np.ndarray | None = None
 
 
 def _correlation_vectors(V: np.ndarray, s: np.ndarray, n_velocity: int,
@@ -48,14 +51,24 @@ class _EigenData:
     ctrl: np.ndarray  # (k, n)
     slope: np.ndarray  # (k, n)
     U: np.ndarray  # (k, 2 n_velocity, n)
+    back: np.ndarray | None  # (k, n) backward share, or None
 
 
 #: Memory for one chunk's stacked matrices (A, V, W, A1 V) [bytes]; bounds the chunk size.
 CHUNK_BYTES = 64 * 2**20
 
 
+def _backward_share(V: np.ndarray, scaling: np.ndarray, halves: tuple[slice, slice]
+                    ) -> np.ndarray:
+    """|Z-|^2 / (|Z+|^2 + |Z-|^2) per mode: the modal displacements of the conj(q) half
+    (``halves[1]``) against those of the q half (``halves[0]``), balancing undone."""
+    fwd, back = (np.sum(np.abs(V[..., h, :] * scaling[h, None]) ** 2, axis=-2) for h in halves)
+    return back / np.maximum(fwd + back, 1e-300)
+
+
 def _eigen_chunk(A0: np.ndarray, A1: np.ndarray, params: np.ndarray, controller_states: slice,
-                 n_velocity: int, scaling: np.ndarray) -> _EigenData:
+                 n_velocity: int, scaling: np.ndarray,
+                 halves: tuple[slice, slice] | None = None) -> _EigenData:
     """One batched eigendecomposition (LAPACK geev on a (k, n, n) stack) and what the
     tracking needs from it; numpy's linalg releases the GIL, so chunks run in threads."""
     M = A0[None] + params[:, None, None] * A1[None]
@@ -70,7 +83,8 @@ def _eigen_chunk(A0: np.ndarray, A1: np.ndarray, params: np.ndarray, controller_
     # gyroscopic block of a Campbell sweep: a fraction of the n^3 of the full product)
     rows, cols = np.flatnonzero(np.any(A1 != 0, axis=1)), np.flatnonzero(np.any(A1 != 0, axis=0))
     slope = np.einsum("pij,pji->pi", W[:, :, rows], A1[np.ix_(rows, cols)] @ V[:, cols, :])
-    return _EigenData(s, ctrl, slope, _correlation_vectors(V, s, n_velocity, scaling))
+    back = None if halves is None else _backward_share(V, scaling, halves)
+    return _EigenData(s, ctrl, slope, _correlation_vectors(V, s, n_velocity, scaling), back)
 
 
 def default_workers() -> int:
@@ -96,6 +110,7 @@ def track_modes(
     scaling: np.ndarray | None = None,
     progress=None,
     workers: int | None = None,
+    halves: tuple[slice, slice] | None = None,
 ) -> TrackedModes:
     """Eigenvalues of A0 + p A1 for each p in ``params``, columns tracked across p.
 
@@ -105,7 +120,9 @@ def track_modes(
     ``progress``: optional callable(i, n) called as points are done. ``workers``: threads
     for the batched eigendecompositions (default: every core this process may use; 1 =
     in this thread). With several threads, keep BLAS single-threaded
-    (``OPENBLAS_NUM_THREADS=1``): the chunks are the parallelism.
+    (``OPENBLAS_NUM_THREADS=1``): the chunks are the parallelism. ``halves``: the modal
+    displacement states of q and of conj(q), for a model of both (anisotropic supports):
+    then ``backward_share`` is filled in.
     """
     params = np.asarray(params, dtype=float)
     n = A0.shape[0]
@@ -115,7 +132,8 @@ def track_modes(
     chunks = _chunks(params.size, n, workers)
 
     def run(sl: slice) -> _EigenData:
-        return _eigen_chunk(A0, A1, params[sl], controller_states, n_velocity, scaling)
+        return _eigen_chunk(A0, A1, params[sl], controller_states, n_velocity, scaling,
+                            halves)
 
     done = 0
     data: list[_EigenData] = []
@@ -136,9 +154,11 @@ def track_modes(
     ctrl_all = np.concatenate([d.ctrl for d in data])
     slope_all = np.concatenate([d.slope for d in data])
     U_all = np.concatenate([d.U for d in data])
+    back_all = None if halves is None else np.concatenate([d.back for d in data])
 
     eig = np.empty((params.size, n), dtype=complex)
     share = np.empty((params.size, n))
+    back = None if halves is None else np.empty((params.size, n))
     prev = None
     for i, p in enumerate(params):
         s, slope, U = s_all[i], slope_all[i], U_all[i]
@@ -155,8 +175,11 @@ def track_modes(
             order = cols[np.argsort(rows)]
         s, slope, U = s[order], slope[order], U[:, order]
         eig[i], share[i] = s, ctrl_all[i][order]
+        if back is not None:
+            back[i] = back_all[i][order]
         prev = (s, slope, U, p)
-    return TrackedModes(params=params, eigenvalues=eig, controller_share=share)
+    return TrackedModes(params=params, eigenvalues=eig, controller_share=share,
+                        backward_share=back)
 
 
 def mode_kinds(eigenvalues: np.ndarray, controller_share: np.ndarray) -> tuple[str, ...]:
