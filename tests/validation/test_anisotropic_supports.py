@@ -258,8 +258,6 @@ def test_the_reduced_model_keeps_the_books_values_within_its_tolerance():
 def test_an_analysis_that_cannot_take_anisotropy_yet_says_so_naming_the_supports():
     m = rig_with_a_seal()
     with pytest.raises(MachineError, match=r"^supports\[0\]: supports that differ in x and y"):
-        aa.root_locus(m, 0.0, [0.5, 1.0])
-    with pytest.raises(MachineError, match=r"aa\.static_response take it, the other"):
         aa.sensitivity(m, "A", np.linspace(1.0, 100.0, 5))
     with pytest.raises(MachineError, match=r"the sampled loop and the twin do not yet"):
         aa.discrete_eigenvalues(m, 0.0, 1e-4)
@@ -430,3 +428,26 @@ def test_campbell_of_the_rig_with_an_anisotropic_seal_is_the_upper_half_spectrum
         got = np.sort_complex(c.eigenvalues[i])
         assert got.size == want.size
         assert np.max(np.abs(got - matched(got, want)) / np.maximum(np.abs(want), 1.0)) < 1e-8
+
+
+def test_root_locus_with_an_anisotropic_seal_is_the_upper_half_spectrum_at_each_gain():
+    """Gain factors scale every law; at each one the tracked modes are the closed loop's
+    spectrum with that gain (each oscillating mode once, Im s > 0)."""
+    from amb_analysis.closed_loop import closed_loop, with_gain
+
+    m = rig_with_a_seal()
+    gains = np.array([0.5, 1.0, 2.0])
+    r = aa.root_locus(m, 3000 * RPM, gains)
+    assert r.backward_share is not None and r.eigenvalues.shape[0] == 3
+    loop = closed_loop(m, anisotropic=True)
+    for i, g in enumerate(gains):
+        s = la.eigvals(with_gain(loop, g).real_A(3000 * RPM))
+        # oscillating modes: each once, Im s > 0 (a pair that meets on the real axis along
+        # the gain, Im s within a few hundredths, is counted with the non-oscillating)
+        want = s[s.imag > 1.0]
+        got = r.eigenvalues[i][r.eigenvalues[i].imag > 1.0]
+        assert got.size == want.size
+        assert np.max(np.abs(got - matched(got, want)) / np.maximum(np.abs(want), 1.0)) < 1e-8
+    at_one = np.sort_complex(r.eigenvalues[1])
+    s1 = aa.eigenvalues(m, 3000 * RPM)
+    assert np.max(np.real(at_one)) == pytest.approx(np.max(s1.real), rel=1e-9, abs=1e-9)

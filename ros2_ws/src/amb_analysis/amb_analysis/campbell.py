@@ -253,6 +253,9 @@ class RootLocus:
     kind: tuple[str, ...]
     speed: float  # rad/s
     machine_name: str = "machine"
+    # (n, k) with anisotropic supports: the backward share of each mode's orbit (every
+    # whirl is then Im s > 0); None for an isotropic machine
+    backward_share: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def max_real(self) -> np.ndarray:
@@ -326,23 +329,32 @@ def _sweep(machine: Machine, speeds, progress=None, workers: int | None = None):
 
 
 def _anisotropic_sweep(loop, speeds: np.ndarray, progress, workers):
-    """Supports that differ in x and y: the modes of ``[zeta, conj(zeta)]``, tracked with
-    the states reordered (modal velocities of both halves, then the displacements of both,
-    then the loop states of both), so the correlation sees the whole orbit. Every
-    oscillating mode appears there twice, as ``s`` and ``conj(s)``; the column with
-    ``Im s > 0`` is kept, its whirl direction read from its orbit (backward share), and
-    every non-oscillating column is kept. A column is forward or backward by the majority
-    of its points; :meth:`Campbell.kind_at` gives the direction at each point."""
+    """Supports that differ in x and y: :func:`_track_doubled` over spin speed."""
+    eig, share, kinds, back = _track_doubled(loop, loop.A0, loop.A1, speeds, progress, workers)
+    return speeds, eig, share, kinds, back
+
+
+def _track_doubled(loop, A0: np.ndarray, A1: np.ndarray, params: np.ndarray, progress,
+                   workers):
+    """The modes of ``[zeta, conj(zeta)]`` for ``A0 + p A1`` (the loop's own ``A_conj``,
+    which depends on neither speed nor gain), tracked over ``params`` with the states
+    reordered (modal velocities of both halves, then the displacements of both, then the
+    loop states of both), so the correlation sees the whole orbit. Every oscillating mode
+    appears there twice, as ``s`` and ``conj(s)``; the column with ``Im s > 0`` is kept,
+    its whirl direction read from its orbit (backward share), and every non-oscillating
+    column is kept. A column is forward or backward by the majority of its points;
+    ``kind_at`` gives the direction at each point. Returns (eigenvalues, controller share,
+    kinds, backward share), columns numbered by :func:`mode_order` at the first point."""
     n, nv = loop.n_states, loop.plant.n_modes
     Z = np.zeros((n, n), dtype=complex)
-    A0 = np.block([[loop.A0, loop.A_conj], [loop.A_conj.conj(), loop.A0.conj()]])
-    A1 = np.block([[loop.A1, Z], [Z, loop.A1.conj()]])
+    D0 = np.block([[A0, loop.A_conj], [loop.A_conj.conj(), A0.conj()]])
+    D1 = np.block([[A1, Z], [Z, A1.conj()]])
     half = np.arange(n)
     order = np.concatenate([half[:nv], n + half[:nv], half[nv:2 * nv], n + half[nv:2 * nv],
                             half[2 * nv:], n + half[2 * nv:]])
-    A0, A1 = A0[np.ix_(order, order)], A1[np.ix_(order, order)]
+    D0, D1 = D0[np.ix_(order, order)], D1[np.ix_(order, order)]
     scaling = np.concatenate([loop.scaling, loop.scaling])[order]
-    modes = track_modes(A0, A1, speeds, slice(4 * nv, 2 * n), n_velocity=2 * nv,
+    modes = track_modes(D0, D1, params, slice(4 * nv, 2 * n), n_velocity=2 * nv,
                         scaling=scaling, progress=progress, workers=_workers(workers),
                         halves=(slice(2 * nv, 3 * nv), slice(3 * nv, 4 * nv)))
     s = modes.eigenvalues
@@ -359,7 +371,7 @@ def _anisotropic_sweep(loop, speeds: np.ndarray, progress, workers):
             backward = np.sum(back[:, j] > 0.5 + ORBIT_TIE) > np.sum(back[:, j] < 0.5 - ORBIT_TIE)
             kind = f"{'backward' if backward else 'forward'} {kind.split(' ', 1)[-1]}"
         kinds.append(kind)
-    return speeds, eig, share, tuple(kinds), back
+    return eig, share, tuple(kinds), back
 
 
 def _workers(workers: int | None) -> int | None:
@@ -387,16 +399,26 @@ def root_locus(machine: Machine, speed: float, gains, progress=None,
     each factor of ``gains``. A_CL is affine in the factor, so modes are tracked along it."""
     gains = arguments.sweep("gains", gains, ascending=True)
     speed = arguments.value("speed", speed)
-    one = closed_loop(machine, gain=1.0)
+    one = closed_loop(machine, gain=1.0, anisotropic=True)
     zero = with_gain(one, 0.0)
     base = zero.A(speed)
+    if one.A_conj is not None:  # supports that differ in x and y
+        eig, _, kinds, back = _track_doubled(one, base, one.A(speed) - base, gains, progress,
+                                             workers)
+        order = mode_order(_at_unity(gains, eig))
+        return RootLocus(gains, eig[:, order], tuple(kinds[j] for j in order), float(speed),
+                         machine.name, back[:, order])
     modes = track_modes(base, one.A(speed) - base, gains, one.controller_states,
                         n_velocity=one.plant.n_modes, scaling=one.scaling, progress=progress,
                         workers=_workers(workers))
     # number the modes at unity gain (the nominal loop), as the Campbell diagram does
-    g1 = float(np.clip(1.0, gains[0], gains[-1]))
-    ref = np.array([np.interp(g1, gains, c.real) + 1j * np.interp(g1, gains, c.imag)
-                    for c in modes.eigenvalues.T])
-    order = mode_order(ref)
+    order = mode_order(_at_unity(gains, modes.eigenvalues))
     eig, share = modes.eigenvalues[:, order], modes.controller_share[:, order]
     return RootLocus(gains, eig, mode_kinds(eig, share), float(speed), machine.name)
+
+
+def _at_unity(gains: np.ndarray, eigenvalues: np.ndarray) -> np.ndarray:
+    """Each tracked mode at gain factor 1 (clipped to the range), interpolated."""
+    g1 = float(np.clip(1.0, gains[0], gains[-1]))
+    return np.array([np.interp(g1, gains, c.real) + 1j * np.interp(g1, gains, c.imag)
+                     for c in eigenvalues.T])
