@@ -242,6 +242,36 @@ def ross_column(n_campbell: int, n_unbalance: int, cores: int, repeat: int) -> N
           f"{r['t_unb']:.4f} s (build included) -> {ross['t_unb'] / r['t_unb']:.0f}x")
 
 
+def anisotropy_cost(n_campbell: int, n_unbalance: int, repeat: int) -> None:
+    """Campbell and unbalance per speed for the 20-element reduced rotor, isotropic and
+    with an anisotropic, cross-coupled seal at its disk (the model of q and conj(q): twice
+    the states, so about 8x the eig cost), side by side, one core."""
+    iso_d = rotor_dict(20, True)
+    aniso_d = {**iso_d, "supports": [{"node": 10, "kxx": 2.0e5, "kyy": 5.0e4, "kxy": 3.0e4,
+                                      "kyx": -8.0e4, "cxx": 40.0, "cyy": 10.0}]}
+    iso_d = {**iso_d, "supports": [{"node": 10, "k": 1.25e5, "c": 25.0}]}  # its average
+    speeds_c = np.linspace(0.0, 3000.0, n_campbell)
+    speeds_u = np.linspace(10.0, 3000.0, n_unbalance)
+    out = {}
+    for label, d in (("isotropic", iso_d), ("anisotropic", aniso_d)):
+        m = Machine.from_dict(d)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            t_c = best_of(lambda m=m: aa.campbell(m, speeds_c, workers=1), repeat)
+            t_u = best_of(lambda m=m: aa.unbalance_response(m, speeds_u), repeat)
+        states = aa.eigenvalues(m, 0.0).size
+        out[label] = (states, t_c / n_campbell, t_u / n_unbalance)
+    print(f"\nanisotropic supports, 20 reduced + a seal at the disk, one core (Campbell "
+          f"{n_campbell} speeds, unbalance {n_unbalance} speeds, build included):")
+    print(f"  {'':>11} | {'states':>7} | {'camp ms/spd':>11} | {'unb us/spd':>11}")
+    for label, (states, tc, tu) in out.items():
+        print(f"  {label:>11} | {states:>7} | {tc * 1e3:>11.3f} | {tu * 1e6:>11.1f}")
+    (_, c0, u0), (_, c1, u1) = out["isotropic"], out["anisotropic"]
+    print(f"  ratio anisotropic / isotropic: Campbell {c1 / c0:.2f} x (target <= ~8: a "
+          f"doubled matrix), unbalance {u1 / u0:.2f} x (direct solves of the doubled loop "
+          "against the isotropic modal path)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer speeds (smoke run)")
@@ -278,6 +308,7 @@ def main() -> None:
     print("unb/solve: target <= 0.1; camp/eig (one core): target <= 1.2; "
           f"{cores}-core x: Campbell sweep speed-up on {cores} threads; eig thr/proc x: "
           "bare batched eig split over threads / processes against one call")
+    anisotropy_cost(n_campbell, n_unbalance, repeat)
     ross_column(n_campbell, n_unbalance, cores, repeat)
 
 
