@@ -259,8 +259,8 @@ def test_an_analysis_that_cannot_take_anisotropy_yet_says_so_naming_the_supports
     m = rig_with_a_seal()
     with pytest.raises(MachineError, match=r"^supports\[0\]: supports that differ in x and y"):
         aa.sensitivity(m, "A", np.linspace(1.0, 100.0, 5))
-    with pytest.raises(MachineError, match=r"the sampled loop and the twin do not yet"):
-        aa.discrete_eigenvalues(m, 0.0, 1e-4)
+    with pytest.raises(MachineError, match=r"the modal convergence study do not yet"):
+        aa.mode_shapes(m, 0.0)
 
 
 def test_the_complex_split_of_a_support_matrix_is_the_force_it_stands_for():

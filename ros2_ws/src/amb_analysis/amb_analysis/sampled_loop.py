@@ -34,7 +34,12 @@ def bearing_controller(bearing: MagneticBearing, dt: float, n_axes: int = 2,
 
 def sampled_loop_matrix(step: SampledStep, C_voltage: np.ndarray,
                         laws: list[DiscreteController], delay_steps: int = 0) -> np.ndarray:
-    """Closed-loop transition matrix of plant step, discrete laws and a pure delay."""
+    """Closed-loop transition matrix of plant step, discrete laws and a pure delay.
+
+    With supports that differ in x and y (``step.Ad_conj``), the matrix of
+    ``[state, conj(state)]``: ``[[T, T_conj], [conj(T_conj), conj(T)]]``, where ``T_conj``
+    carries the plant's ``Ad_conj conj(x) + Bd_conj conj(i)`` (the laws are real, so the
+    conjugate loop is the same loop). Its eigenvalues are the real sampled loop's."""
     if delay_steps < 0:
         raise ValueError(f"delay_steps: must be >= 0, got {delay_steps}")
     nb = len(laws)
@@ -54,17 +59,23 @@ def sampled_loop_matrix(step: SampledStep, C_voltage: np.ndarray,
         u[j, r:r + k] = g * c.law.C[0]
         u[j, :n_p] = g * c.law.D[0, 0] * C_voltage[j]
         r += k
-    if delay_steps == 0:
-        T[:n_p] += step.Bd @ u
-    else:
+    # i_k as a row map of the state: u itself, or the last delay register
+    held = u
+    if delay_steps > 0:
         d0 = n_p + n_c  # registers r_1..r_d per bearing, r_1 <- u_k, i_k = r_d
         first = slice(d0, d0 + nb)
         T[first] = u
         for m in range(1, delay_steps):
             T[d0 + m * nb:d0 + (m + 1) * nb, d0 + (m - 1) * nb:d0 + m * nb] = np.eye(nb)
-        last = slice(d0 + (delay_steps - 1) * nb, d0 + delay_steps * nb)
-        T[:n_p, last] += step.Bd
-    return T
+        held = np.zeros((nb, n), dtype=complex)
+        held[:, d0 + (delay_steps - 1) * nb:] = np.eye(nb)
+    T[:n_p] += step.Bd @ held
+    if step.Ad_conj is None:
+        return T
+    Tc = np.zeros((n, n), dtype=complex)
+    Tc[:n_p, :n_p] = step.Ad_conj
+    Tc[:n_p] += step.Bd_conj @ held.conj()
+    return np.block([[T, Tc], [Tc.conj(), T.conj()]])
 
 
 class SampledLoop:

@@ -149,9 +149,10 @@ def modal_plant(machine: Machine, bearings: bool = True, anisotropic: bool = Fal
         raise MachineError(
             f"{', '.join(anisotropic_supports(machine))}: supports that differ in x and y "
             "(kxx != kyy, or kxy + kyx != 0, or the same in damping) need the model of q and "
-            "conj(q); so far aa.eigenvalues, aa.campbell, aa.eigen_loci, aa.root_locus, "
-            "aa.unbalance_response and aa.static_response take it; the sensitivity, the "
-            "modal convergence, the sampled loop and the twin do not yet "
+            "conj(q); aa.eigenvalues, campbell, eigen_loci, root_locus, "
+            "unbalance_response, static_response, discrete_eigenvalues and the twin take "
+            "it; the sensitivity, the design views and studies and the modal convergence "
+            "study do not yet "
             "(docs/machine_file.md, \"Anisotropic supports\")")
     red = reduce(model, machine.model.guyan, machine.model.n_modes)
     Psi = red.Psi

@@ -34,6 +34,7 @@ class SensedPlant:
     C_nodes: np.ndarray  # (n_rotor_nodes, n): rotor node translations [m]
     n_plant: int
     plant: ModalPlant
+    A_conj: np.ndarray | None = None  # x' gains A_conj conj(x): anisotropic supports
 
     @property
     def n_states(self) -> int:
@@ -44,8 +45,9 @@ class SensedPlant:
 
 
 def sensed_plant(machine: Machine, plant: ModalPlant | None = None) -> SensedPlant:
-    """Attach each bearing's sensor lag to the modal plant."""
-    plant = plant or modal_plant(machine, bearings=True)
+    """Attach each bearing's sensor lag to the modal plant (supports that differ in x and
+    y included: ``A_conj``)."""
+    plant = plant or modal_plant(machine, bearings=True, anisotropic=True)
     n_p, nb = plant.n_states, len(plant.bearings)
     blocks = [sensor_lag(b.sensor.gain, b.sensor.tau) for b in machine.magnetic_bearings]
     n_s = sum(b[0].shape[0] for b in blocks)
@@ -70,6 +72,10 @@ def sensed_plant(machine: Machine, plant: ModalPlant | None = None) -> SensedPla
     def pad_cols(C: np.ndarray) -> np.ndarray:
         return np.hstack([C, np.zeros((C.shape[0], n_s), dtype=C.dtype)])
 
+    A_conj = None
+    if plant.A_conj is not None:  # the sensors read x + j y as they are: no conj term
+        A_conj = np.zeros((n, n), dtype=complex)
+        A_conj[:n_p, :n_p] = plant.A_conj
     return SensedPlant(
         A0=A0, A1=A1,
         B_current=pad_rows(plant.B_current),
@@ -79,6 +85,7 @@ def sensed_plant(machine: Machine, plant: ModalPlant | None = None) -> SensedPla
         C_nodes=pad_cols(plant.C_nodes),
         n_plant=n_p,
         plant=plant,
+        A_conj=A_conj,
     )
 
 
@@ -108,6 +115,11 @@ class SampledStep:
     rotation: complex  # e^{j Omega dt}
     speed: float
     dt: float
+    # anisotropic supports: x_{k+1} also gains Ad_conj conj(x_k) + Bd_conj conj(i_k)
+    # + b_unbalance_conj conj(p_k) (None for an isotropic machine)
+    Ad_conj: np.ndarray | None = None
+    Bd_conj: np.ndarray | None = None
+    b_unbalance_conj: np.ndarray | None = None
 
 
 def sample(sensed: SensedPlant, speed: float, dt: float, b_static: np.ndarray | None = None,
@@ -120,6 +132,8 @@ def sample(sensed: SensedPlant, speed: float, dt: float, b_static: np.ndarray | 
     part of the exponential, so no input is approximated but the coil current, which the
     amplifier model of the controller holds.
     """
+    if sensed.A_conj is not None:
+        return _sample_doubled(sensed, speed, dt, b_static, b_unbalance)
     n, nb = sensed.n_states, sensed.B_current.shape[1]
     A = np.zeros((n + 1, n + 1), dtype=complex)
     A[:n, :n] = sensed.A(speed)
@@ -137,12 +151,45 @@ def sample(sensed: SensedPlant, speed: float, dt: float, b_static: np.ndarray | 
     )
 
 
+def _sample_doubled(sensed: SensedPlant, speed: float, dt: float,
+                    b_static: np.ndarray | None, b_unbalance: np.ndarray | None
+                    ) -> SampledStep:
+    """The exact step with supports that differ in x and y: the zero-order hold of the
+    model of ``[x, conj(x), p, conj(p)]`` with inputs ``[i, conj(i), 1]`` (the conjugate
+    half forced by the conjugate unbalance and static force), read on its ``x`` rows."""
+    n, nb = sensed.n_states, sensed.B_current.shape[1]
+    A, Ac = sensed.A(speed), sensed.A_conj
+    N = 2 * n + 2
+    M = np.zeros((N, N), dtype=complex)
+    M[:n, :n], M[:n, n:2 * n] = A, Ac
+    M[n:2 * n, :n], M[n:2 * n, n:2 * n] = Ac.conj(), A.conj()
+    if b_unbalance is not None:
+        M[:n, 2 * n] = speed**2 * b_unbalance
+        M[n:2 * n, 2 * n + 1] = speed**2 * b_unbalance.conj()
+    M[2 * n, 2 * n], M[2 * n + 1, 2 * n + 1] = 1j * speed, -1j * speed
+    B = np.zeros((N, 2 * nb + 1), dtype=complex)
+    B[:n, :nb] = sensed.B_current
+    B[n:2 * n, nb:2 * nb] = sensed.B_current.conj()
+    if b_static is not None:
+        B[:n, 2 * nb] = b_static
+        B[n:2 * n, 2 * nb] = b_static.conj()
+    Ad, Bd = zoh(M, B, dt)
+    return SampledStep(
+        Ad=Ad[:n, :n], Bd=Bd[:n, :nb], b_static=Bd[:n, 2 * nb], b_unbalance=Ad[:n, 2 * n],
+        rotation=complex(Ad[2 * n, 2 * n]), speed=float(speed), dt=float(dt),
+        Ad_conj=Ad[:n, n:2 * n], Bd_conj=Bd[:n, nb:2 * nb],
+        b_unbalance_conj=Ad[:n, 2 * n + 1],
+    )
+
+
 class SampledPlant:
     """The plant the model node steps: held currents in, sensor voltages and node
     displacements out. Recomputes the exact step when the speed changes.
 
     One sample is one matrix-vector product: ``[x; p]_{k+1} = F [x; i; p; 1]_k`` with
-    ``F = [[Ad, Bd, b_unbalance, b_static], [0, 0, e^{j Omega dt}, 0]]``.
+    ``F = [[Ad, Bd, b_unbalance, b_static], [0, 0, e^{j Omega dt}, 0]]``; with supports
+    that differ in x and y, plus ``F_conj conj([x; i; p; 1]_k)`` (``F_conj`` from
+    ``Ad_conj``, ``Bd_conj``, ``b_unbalance_conj``).
     """
 
     def __init__(self, machine: Machine, dt: float, speed: float = 0.0) -> None:
@@ -175,7 +222,14 @@ class SampledPlant:
         F[:n, n + nb] = s.b_unbalance
         F[:n, n + nb + 1] = s.b_static
         F[n, n + nb] = s.rotation
-        self._step, self._F = s, F
+        Fc = None
+        if s.Ad_conj is not None:
+            Fc = np.zeros_like(F)
+            Fc[:n, :n] = s.Ad_conj
+            Fc[:n, n:n + nb] = s.Bd_conj
+            Fc[:n, n + nb] = s.b_unbalance_conj
+            self._conj_next = np.empty(n + 1, dtype=complex)
+        self._step, self._F, self._F_conj = s, F, Fc
 
     @property
     def x(self) -> np.ndarray:
@@ -209,6 +263,9 @@ class SampledPlant:
         n, v = self._n, self._v
         v[n:n + self._nb] = current
         np.dot(self._F, v, out=self._next)
+        if self._F_conj is not None:
+            np.dot(self._F_conj, v.conj(), out=self._conj_next)
+            self._next += self._conj_next
         v[:n] = self._next[:n]
         v[n + self._nb] = self._next[n]
         self.t += self.dt
