@@ -267,13 +267,13 @@ def test_the_complex_split_of_a_support_matrix_is_the_force_it_stands_for():
     """The spectrum cannot tell K_minus from conj(K_minus) (a mirror image and a
     transpose of the same machine), so the split itself is checked on forces:
     ``m_plus q + m_minus conj(q) = (m [x, y])_x + j (m [x, y])_y`` for any x, y."""
-    from amb_model.assembly import _plus_minus
+    from amb_model.assembly import complex_split
 
     rng = np.random.default_rng(7)
     for _ in range(20):
         m = rng.normal(size=(2, 2)) * 1e6
         xy = rng.normal(size=2)
-        plus, minus = _plus_minus(m)
+        plus, minus = complex_split(m)
         q = complex(xy[0], xy[1])
         f = m @ xy
         assert plus * q + minus * q.conjugate() == pytest.approx(complex(f[0], f[1]),

@@ -113,7 +113,7 @@ class _Triplets:
         return self.build(n)
 
 
-def _plus_minus(m: np.ndarray) -> tuple[complex, complex]:
+def complex_split(m: np.ndarray) -> tuple[complex, complex]:
     """A real 2 x 2 support matrix ``[[mxx, mxy], [myx, myy]]`` in complex coordinates:
     ``m [x, y]`` becomes ``m_plus q + m_minus conj(q)`` with ``q = x + j y``."""
     (mxx, mxy), (myx, myy) = m
@@ -157,8 +157,8 @@ def assemble(machine: Machine) -> MechanicalModel:
 
     for s in machine.supports:
         other = None if s.to_node is None else 2 * s.to_node
-        k_plus, k_minus = _plus_minus(s.stiffness)
-        c_plus, c_minus = _plus_minus(s.damping)
+        k_plus, k_minus = complex_split(s.stiffness)
+        c_plus, c_minus = complex_split(s.damping)
         K.spring(2 * s.node, other, k_plus.real)
         C.spring(2 * s.node, other, c_plus.real)
         if not s.isotropic:

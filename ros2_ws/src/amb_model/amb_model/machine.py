@@ -245,29 +245,30 @@ class Support(_Section):
                                  f"(missing {direct})")
         return self
 
+    def _matrix(self, letter: str) -> np.ndarray:
+        """The 2 x 2 matrix of ``k`` or ``c``: the isotropic value on the diagonal, or the
+        axis terms ``[[xx, xy], [yx, yy]]``."""
+        xx, yy = getattr(self, letter + "xx"), getattr(self, letter + "yy")
+        if xx is None or yy is None:
+            value = getattr(self, letter) or 0.0
+            return np.array([[value, 0.0], [0.0, value]])
+        return np.array([[xx, getattr(self, letter + "xy")], [getattr(self, letter + "yx"), yy]])
+
     @property
     def stiffness(self) -> np.ndarray:
         """K [N/m] as the 2 x 2 matrix of ``[fx, fy] = -K [x, y]``."""
-        if self.kxx is None or self.kyy is None:
-            k = self.k or 0.0
-            return np.array([[k, 0.0], [0.0, k]])
-        return np.array([[self.kxx, self.kxy], [self.kyx, self.kyy]])
+        return self._matrix("k")
 
     @property
     def damping(self) -> np.ndarray:
         """C [N s/m] as the 2 x 2 matrix of ``[fx, fy] = -C [x', y']``."""
-        if self.cxx is None or self.cyy is None:
-            c = self.c or 0.0
-            return np.array([[c, 0.0], [0.0, c]])
-        return np.array([[self.cxx, self.cxy], [self.cyx, self.cyy]])
+        return self._matrix("c")
 
     @property
     def isotropic(self) -> bool:
         """The same in x and y, uncoupled: the complex-coordinate model holds it as it is."""
-        return bool(np.all(self.stiffness == np.diag(np.diag(self.stiffness)))
-                    and self.stiffness[0, 0] == self.stiffness[1, 1]
-                    and np.all(self.damping == np.diag(np.diag(self.damping)))
-                    and self.damping[0, 0] == self.damping[1, 1])
+        return all(m[0, 1] == 0 and m[1, 0] == 0 and m[0, 0] == m[1, 1]
+                   for m in (self.stiffness, self.damping))
 
 
 class StatorNode(_Section):

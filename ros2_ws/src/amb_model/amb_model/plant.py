@@ -18,7 +18,7 @@ import scipy.linalg as la
 import scipy.sparse as sp
 
 from .amb_element import AmbElement, bearing_elements
-from .assembly import MechanicalModel, assemble
+from .assembly import MechanicalModel, assemble, complex_split
 from .guyan import guyan_transformation, project
 from .machine import Machine, MachineError
 from .modal import ModalBasis, modal_basis
@@ -125,13 +125,8 @@ def doubled(A: np.ndarray, A_conj: np.ndarray | None) -> np.ndarray:
 
 def anisotropic_supports(machine: Machine) -> list[str]:
     """Paths of the supports that differ in x and y (not a complex-coordinate model)."""
-    out = []
-    for i, s in enumerate(machine.supports):
-        k_minus = (s.stiffness[0, 0] - s.stiffness[1, 1], s.stiffness[0, 1] + s.stiffness[1, 0])
-        c_minus = (s.damping[0, 0] - s.damping[1, 1], s.damping[0, 1] + s.damping[1, 0])
-        if any(v != 0 for v in k_minus + c_minus):
-            out.append(f"supports[{i}]")
-    return out
+    return [f"supports[{i}]" for i, s in enumerate(machine.supports)
+            if complex_split(s.stiffness)[1] != 0 or complex_split(s.damping)[1] != 0]
 
 
 def modal_plant(machine: Machine, bearings: bool = True, anisotropic: bool = False
