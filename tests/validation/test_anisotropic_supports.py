@@ -87,6 +87,9 @@ def real_xy_closed_loop_spectrum(machine: Machine, speed: float) -> np.ndarray:
     return la.eigvals(real_xy_closed_loop(machine, speed)[0])
 
 
+INJECTIONS: list[tuple[np.ndarray, np.ndarray]] = []  # per bearing and axis, last loop built
+
+
 def real_xy_closed_loop(machine: Machine, speed: float):
     """The closed loop written in real x/y coordinates from the same pieces: every
     bearing's negative stiffness in both directions, its x current driving the x forces
@@ -100,6 +103,7 @@ def real_xy_closed_loop(machine: Machine, speed: float):
     MM, CC, KK, model = real_xy_matrices(machine, speed)
     n = model.n_dofs
     elements = bearing_elements(machine, model)
+    INJECTIONS.clear()
     for e in elements:
         Ku = e.negative_stiffness(n).toarray()
         KK[:n, :n] += Ku
@@ -139,6 +143,10 @@ def real_xy_closed_loop(machine: Machine, speed: float):
         A[ja] += np.outer(amp.B[:, 0], vc)
         A[ja, ja] += amp.A
         A[:n2] += np.outer(Minv @ col, i)
+        inject = np.zeros(N)  # a signal added at this axis's amplifier input
+        inject[ja] = amp.B[:, 0]
+        inject[:n2] += Minv @ col * amp.D[0, 0]
+        INJECTIONS.append((vc, inject))
         r += k
     force_input = np.zeros((N, n2))
     force_input[:n2] = Minv
@@ -258,9 +266,9 @@ def test_the_reduced_model_keeps_the_books_values_within_its_tolerance():
 def test_an_analysis_that_cannot_take_anisotropy_yet_says_so_naming_the_supports():
     m = rig_with_a_seal()
     with pytest.raises(MachineError, match=r"^supports\[0\]: supports that differ in x and y"):
-        aa.sensitivity(m, "A", np.linspace(1.0, 100.0, 5))
-    with pytest.raises(MachineError, match=r"the modal convergence study do not yet"):
         aa.mode_shapes(m, 0.0)
+    with pytest.raises(MachineError, match=r"the modal convergence study do not yet"):
+        aa.compliance(m, np.linspace(1.0, 100.0, 5))
 
 
 def test_the_complex_split_of_a_support_matrix_is_the_force_it_stands_for():
@@ -451,3 +459,26 @@ def test_root_locus_with_an_anisotropic_seal_is_the_upper_half_spectrum_at_each_
     at_one = np.sort_complex(r.eigenvalues[1])
     s1 = aa.eigenvalues(m, 3000 * RPM)
     assert np.max(np.real(at_one)) == pytest.approx(np.max(s1.real), rel=1e-9, abs=1e-9)
+
+
+@pytest.mark.parametrize("speed_rpm", [0.0, 9000.0])
+def test_the_sensitivity_of_each_axis_with_an_anisotropic_seal_matches_the_real_xy_loop(
+        speed_rpm):
+    """S = 1 + (amplifier input) (sI - A)^-1 (injection there), each bearing and axis of
+    the real x/y loop, against aa.sensitivity (the other loops closed)."""
+    m = rig_with_a_seal()
+    speed = speed_rpm * RPM
+    f = np.array([5.0, 40.0, 150.0, 600.0, 2000.0])
+    A = real_xy_closed_loop(m, speed)[0]
+    eye = np.eye(A.shape[0])
+    k = 0
+    peaks = []
+    for b in m.magnetic_bearings:
+        for axis in ("x", "y"):
+            out, inject = INJECTIONS[k]
+            k += 1
+            ref = np.array([1.0 + out @ la.solve(2j * np.pi * v * eye - A, inject) for v in f])
+            got = aa.sensitivity(m, b.name, f, speed=speed, axis=axis).S
+            assert np.max(np.abs(got - ref)) < 1e-8 * np.max(np.abs(ref)), (b.name, axis)
+            peaks.append(np.abs(ref))
+    assert np.max(np.abs(peaks[0] - peaks[1])) > 1e-3  # x and y differ: the seal is seen

@@ -94,8 +94,12 @@ class Sensitivity:
         return plot_sensitivity(self, path)
 
 
-def _real_form(A: np.ndarray) -> np.ndarray:
-    return np.block([[A.real, -A.imag], [A.imag, A.real]])
+def _real_form(A: np.ndarray, A_conj: np.ndarray | None = None) -> np.ndarray:
+    """The real system of ``zeta' = A zeta + A_conj conj(zeta)`` in ``[Re zeta, Im zeta]``."""
+    R = np.block([[A.real, -A.imag], [A.imag, A.real]])
+    if A_conj is not None:
+        R = R + np.block([[A_conj.real, A_conj.imag], [A_conj.imag, -A_conj.real]])
+    return R
 
 
 def sensitivity(
@@ -122,10 +126,14 @@ def sensitivity(
     method = modal_response.check_method(method)
     f = np.sort(arguments.sweep("frequencies_hz", frequencies_hz, positive=True))
     speed = arguments.value("speed", speed)
-    loop = closed_loop(machine)
+    loop = closed_loop(machine, anisotropic=True)
+    if loop.A_conj is not None and method == "modal":
+        raise ValueError("method: 'modal' is not available with anisotropic supports (the "
+                         "sensitivity is solved directly at each frequency); use 'auto' or "
+                         "'direct'")
     j = names.index(bearing)
     A_complex = loop.A(speed)
-    A = _real_form(A_complex)
+    A = _real_form(A_complex, loop.A_conj)
     b, c = loop.B_disturbance[:, j], loop.C_amp_input[j]
     if axis == "x":  # d real on x; read Re(v_c)
         B = np.concatenate([b.real, b.imag])
@@ -151,7 +159,7 @@ def sensitivity(
                            iso_zone(peak, stable=stable), machine.name,
                            complex(stability.least_damped[0]), stable)
 
-    if method != "direct":
+    if method != "direct" and loop.A_conj is None:
         with sweep_warnings("sensitivity"):
             expansion = modal_response.real_form_expansion(A_complex, B, C[None, :])
 

@@ -145,8 +145,8 @@ def modal_plant(machine: Machine, bearings: bool = True, anisotropic: bool = Fal
             f"{', '.join(anisotropic_supports(machine))}: supports that differ in x and y "
             "(kxx != kyy, or kxy + kyx != 0, or the same in damping) need the model of q and "
             "conj(q); aa.eigenvalues, campbell, eigen_loci, root_locus, "
-            "unbalance_response, static_response, discrete_eigenvalues and the twin take "
-            "it; the sensitivity, the design views and studies and the modal convergence "
+            "unbalance_response, static_response, sensitivity, discrete_eigenvalues and "
+            "the twin take it; the design views and studies and the modal convergence "
             "study do not yet "
             "(docs/machine_file.md, \"Anisotropic supports\")")
     red = reduce(model, machine.model.guyan, machine.model.n_modes)
