@@ -34,10 +34,12 @@ def test_the_verdict_of_each_target_and_of_an_empty_window():
     assert all(good.holds.values())
     late = RealtimeResult("rig", DT, 10.0, samples=10000, rate=999.5, drift_ticks=0.3,
                           interval_p99_us=1350.0, model={"late_fraction": "0.002"})
-    assert late.holds == {"no fault": True, "rate": True, "drift": True, "jitter": False,
+    assert late.holds == {"fault-free": True, "rate": True, "drift": True, "jitter": False,
                           "late currents": False}
     empty = RealtimeResult("rig", DT, 10.0, fault="runaway: bearing A")
     assert not any(empty.holds.values())
     text = "\n".join(empty.lines())
     assert "no samples in the measured window" in text and "drift +0.00" not in text
     assert "the model FAULTED: runaway: bearing A" in text
+    assert "did NOT hold real time (targets missed: fault-free, rate, drift, jitter, late " \
+        "currents)" in text

@@ -70,9 +70,9 @@ class RealtimeResult:
         dt_us = self.dt * 1e6
         late = float(self.model.get("late_fraction", 1.0))
         if self.samples < 2:
-            return dict.fromkeys(("no fault", "rate", "drift", "jitter", "late currents"),
+            return dict.fromkeys(("fault-free", "rate", "drift", "jitter", "late currents"),
                                  False)
-        return {"no fault": not self.fault,
+        return {"fault-free": not self.fault,
                 "rate": bool(self.rate >= TARGETS["rate_fraction"] / self.dt),
                 "drift": bool(abs(self.drift_ticks) <= TARGETS["drift_ticks"]),
                 "jitter": bool(self.interval_p99_us - dt_us
@@ -83,8 +83,8 @@ class RealtimeResult:
         m = self.model
         holds = self.holds
         verdict = ("held real time" if all(holds.values()) else
-                   "did NOT hold real time (" + ", ".join(k for k, v in holds.items() if not v)
-                   + " off target)")
+                   "did NOT hold real time (targets missed: "
+                   + ", ".join(k for k, v in holds.items() if not v) + ")")
         out = [f"realtime {self.machine} at dt {self.dt * 1e3:g} ms ({1 / self.dt:.0f} Hz), "
                f"{self.seconds:.1f} s wall: {verdict}"]
         if self.samples >= 2:
@@ -96,20 +96,20 @@ class RealtimeResult:
         else:
             out.append("  no samples in the measured window: rate, drift and jitter unknown")
         if m:
-            def num(key: str, fmt: str, scale: float = 1.0) -> str:
+            def num(key: str, fmt: str, unit: str, scale: float = 1.0) -> str:
                 try:  # a key the model did not report (no tick in its last period)
-                    return format(float(m[key]) * scale, fmt)
+                    return format(float(m[key]) * scale, fmt) + unit
                 except (KeyError, ValueError):
-                    return "n/a"
+                    return "not reported"
 
             out.append(
                 f"  model: overruns {m.get('overruns')}, skipped {m.get('skipped')}, lost "
                 f"ticks {m.get('lost_ticks')}, tick lateness p99 "
-                f"{num('lateness_p99_us', '.0f')} us, late currents "
-                f"{num('late_fraction', '.2f', 100)} %, round trip p99 "
-                f"{num('round_trip_p99_us', '.0f')} us, step p99 "
-                f"{num('step_p99_us', '.0f')} us -> smallest dt that holds ~"
-                f"{num('realtime_min_dt', '.2g', 1e3)} ms")
+                f"{num('lateness_p99_us', '.0f', ' us')}, late currents "
+                f"{num('late_fraction', '.2f', ' %', 100)}, round trip p99 "
+                f"{num('round_trip_p99_us', '.0f', ' us')}, step p99 "
+                f"{num('step_p99_us', '.0f', ' us')} -> smallest dt that holds ~"
+                f"{num('realtime_min_dt', '.2g', ' ms', 1e3)}")
         if self.fault:
             out.append(f"  the model FAULTED: {self.fault} - the loop was not held at this dt "
                        "here (a realtime answer that misses its tick is held over, and the "
