@@ -62,3 +62,27 @@ def test_no_stable_candidate_and_bad_steps_are_refused_with_a_reason():
         make_plan(RIG, 1000, candidates=(1e-3,))
     with pytest.raises(ValueError, match="steps"):
         make_plan(RIG, 0)
+
+
+def test_the_rigid_modes_of_an_anisotropic_machine_are_numbered_in_the_plans_own_sweep(
+        tmp_path):
+    """With a support that differs in x and y, which columns a Campbell sweep keeps can
+    depend on its range: the plan numbers the rigid-body modes in the very sweep it keeps
+    (and the twin demo's summary prints), each a forward mechanical mode below bending,
+    and every one of them crosses 1x (both lines of the split translational pair)."""
+    import yaml
+
+    d = yaml.safe_load(RIG.read_text())
+    d["supports"] = [*d.get("supports", []), {"node": 6, "kxx": 2.0e5, "kyy": 5.0e4,
+                                              "kxy": 3.0e4, "cxx": 40.0, "cyy": 10.0}]
+    path = tmp_path / "rig_seal.yaml"
+    path.write_text(yaml.safe_dump(d))
+    plan = make_plan(path, 4000)
+    table = {r["mode"]: r for r in plan.campbell.mode_table(0)}
+    assert len(plan.rigid_modes) == 3
+    for j in plan.rigid_modes:
+        assert table[j]["kind"] == "forward mechanical"
+        assert 0 < table[j]["whirl_hz"] < plan.bending_hz
+    crossed = {r["mode"] for r in plan.campbell.crossings()}
+    assert set(plan.rigid_modes) <= crossed
+    assert len(plan.rigid_critical) == 3
