@@ -482,3 +482,16 @@ def test_the_sensitivity_of_each_axis_with_an_anisotropic_seal_matches_the_real_
             assert np.max(np.abs(got - ref)) < 1e-8 * np.max(np.abs(ref)), (b.name, axis)
             peaks.append(np.abs(ref))
     assert np.max(np.abs(peaks[0] - peaks[1])) > 1e-3  # x and y differ: the seal is seen
+
+
+def test_the_unbalance_figure_of_elliptical_orbits_says_what_it_plots():
+    from amb_analysis.figures import unbalance_figure
+
+    r = aa.unbalance_response(seal_rig_with_unbalance(), np.linspace(100.0, 2000.0, 12),
+                              [2, 6])
+    fig = unbalance_figure(r)
+    ax = next(a for a in fig.axes if a.get_label() == "amplitude")
+    assert "major semi-axis |Z+| + |Z-|" in ax.get_ylabel()
+    assert "elliptical orbits" in ax.get_title()
+    line = ax.get_lines()[1]  # node 6, as drawn [um]
+    assert np.allclose(line.get_ydata(), r.major_semi_axis[:, 1] * 1e6)

@@ -481,17 +481,24 @@ def unbalance_figure(result, critical_speeds_rpm=None) -> Figure:
     for k, a in enumerate((ax, pax, iax)):
         _shade_unstable(a, rpm, stable, label=k == 0)
     verdict = "stable at every speed" if np.all(stable) else "UNSTABLE at shaded speeds"
-    ax.set_ylabel("amplitude |Z|, 0-peak [µm]")
-    ax.set_title(f"Unbalance response, {result.machine_name} ({verdict}); |Z| = orbit "
-                 "radius = 0-peak (peak-peak = 2|Z|); ▼ peak per node", fontsize=10)
+    elliptical = getattr(result, "elliptical", False)
+    if elliptical:  # supports that differ in x and y: elliptical orbits
+        ax.set_ylabel("0-peak [µm]\n(major semi-axis |Z+| + |Z-|)")
+        ax.set_title(f"Unbalance response, {result.machine_name} ({verdict}); elliptical "
+                     "orbits: largest 0-peak excursion; ▼ peak per node", fontsize=10)
+    else:
+        ax.set_ylabel("amplitude |Z|, 0-peak [µm]")
+        ax.set_title(f"Unbalance response, {result.machine_name} ({verdict}); |Z| = orbit "
+                     "radius = 0-peak (peak-peak = 2|Z|); ▼ peak per node", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
-    pax.set_ylabel("phase of Z [deg]")
+    pax.set_ylabel("phase of Z+ [deg]" if elliptical else "phase of Z [deg]")
     pax.set_title("Phase relative to the unbalance (unwrapped; lag negative)", fontsize=9)
     pax.grid(True, alpha=0.3)
     iax.set_xlim(rpm[0], rpm[-1])
     iax.set_xlabel("spin speed [rpm]")
-    iax.set_ylabel("control current |i_c|, 0-peak [A]")
+    iax.set_ylabel("control current, 0-peak [A]\n(major semi-axis)" if elliptical
+                   else "control current |i_c|, 0-peak [A]")
     iax.grid(True, alpha=0.3)
     if result.bearings:
         iax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)

@@ -98,8 +98,8 @@ class UnbalanceResponse:
 
     @property
     def current_amplitude(self) -> np.ndarray:
-        """0-peak amplitude of the larger of each bearing's x and y currents [A]: the
-        major semi-axis of the current's complex orbit."""
+        """Major semi-axis of each bearing's current orbit ``(i_x, i_y)`` [A]: the largest
+        0-peak current in any direction (at least the larger of the x and y amplitudes)."""
         return _major(self.current, self.current_backward)
 
     @property
