@@ -143,10 +143,10 @@ BAD = [
      "model.n_modes", "must be a number, not a boolean"),
     ("isotropic and axis stiffness at once",
      lambda d: d["supports"][0].update(kxx=1e6, kyy=1e6),
-     "supports[0]", "give either k/c or the axis terms, not both"),
+     "supports[0]", "give either k or the axis terms ['kxx', 'kyy'], not both"),
     ("isotropic damping with axis damping",
      lambda d: d["supports"].append({"node": 1, "c": 10.0, "cxx": 10.0, "cyy": 20.0}),
-     "supports[1]", "give either k/c or the axis terms, not both"),
+     "supports[1]", "give either c or the axis terms ['cxx', 'cyy'], not both"),
     ("kxx without kyy", lambda d: d["supports"].append({"node": 1, "kxx": 1e6}),
      "supports[1]", "need the direct terms ['kxx', 'kyy'] both (missing ['kyy'])"),
     ("cross-coupling without the direct terms",
@@ -357,3 +357,15 @@ def test_a_support_takes_isotropic_terms_or_axis_terms_with_cross_terms_defaulti
     assert np.array_equal(damper.damping, [[10.0, 0.0], [-1.0, 20.0]])
     assert np.array_equal(empty.stiffness, np.zeros((2, 2))) and empty.isotropic
     assert iso.isotropic and not axis.isotropic and not damper.isotropic
+
+
+def test_a_dumped_support_loads_back_and_k_with_axis_damping_is_one_support():
+    d = base()
+    d["supports"] = [{"node": 0, "k": 1.0e6, "c": 30.0},
+                     {"node": 4, "kxx": 1.0e6, "kyy": 0.8e6, "kyx": 2.0e4},
+                     {"node": 2, "k": 5.0e5, "cxx": 10.0, "cyy": 20.0}]
+    m = Machine.from_dict(d)
+    again = Machine.from_dict(m.model_dump())  # every field written, unused ones 0 / None
+    assert again == m
+    assert np.array_equal(m.supports[2].stiffness, np.diag([5.0e5, 5.0e5]))
+    assert np.array_equal(m.supports[2].damping, np.diag([10.0, 20.0]))

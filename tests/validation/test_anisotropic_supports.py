@@ -397,17 +397,26 @@ def test_campbell_of_anisotropic_bearings_follows_the_book_with_the_orbit_direct
         assert np.sort(c.whirl[i])[:6] == pytest.approx(ref, rel=1e-9)
 
 
-def test_only_forward_whirl_makes_a_critical_speed_with_anisotropic_bearings():
+def test_both_lines_of_a_split_pair_are_critical_speeds_as_the_unbalance_response_shows():
+    """Anisotropic bearings split the lowest pair (Example 5.9.2): its lines meet 1x near
+    82.5 rad/s (the backward-whirling one) and 86.7 rad/s (forward). The orbits are
+    ellipses, so the unbalance excites both: the undamped response grows without bound at
+    each, and both are critical speeds."""
     m = rotor({"kxx": 1.0e6, "kyy": 0.8e6}, {"kxx": 1.0e6, "kyy": 0.8e6})
     c = aa.campbell(m, np.linspace(0.0, 1200 * RPM, 61))
-    # the lowest pair meets 1x near 82.5 rad/s (backward) and 86.7 rad/s (forward)
-    crit = c.critical_speeds
-    assert crit.size >= 1
-    assert np.min(np.abs(crit - 86.7)) < 0.5
-    assert np.min(np.abs(crit - 82.5)) > 2.0
-    for r in c.crossings():
-        i = int(np.argmin(np.abs(c.speeds - r["speed"])))
-        assert c.kind_at(i, r["mode"]).startswith("forward")
+    crit = np.sort(c.critical_speeds)
+    low = crit[crit < 100.0]
+    assert low.size == 2
+    assert low == pytest.approx([82.5, 86.7], abs=0.3)
+    kinds = {r["speed"]: c.kind_at(int(np.argmin(np.abs(c.speeds - r["speed"]))), r["mode"])
+             for r in c.crossings() if r["speed"] < 100.0}
+    assert sorted(k.split()[0] for k in kinds.values()) == ["backward", "forward"]
+    d = m.model_dump(exclude_unset=True)
+    d["unbalance"] = [{"node": 4, "me": 1.0e-4}]
+    heavy = Machine.from_dict(d)
+    near = aa.unbalance_response(heavy, np.concatenate([low - 0.02, low + 0.02]), [4])
+    away = aa.unbalance_response(heavy, np.array([70.0]), [4])
+    assert np.min(near.major_semi_axis) > 50 * away.major_semi_axis[0, 0]
 
 
 def test_a_vanishing_anisotropy_gives_the_isotropic_campbell():
@@ -495,3 +504,16 @@ def test_the_unbalance_figure_of_elliptical_orbits_says_what_it_plots():
     assert "elliptical orbits" in ax.get_title()
     line = ax.get_lines()[1]  # node 6, as drawn [um]
     assert np.allclose(line.get_ydata(), r.major_semi_axis[:, 1] * 1e6)
+
+
+def test_both_axes_are_checked_where_they_differ():
+    from pathlib import Path
+
+    from amb_analysis.sensitivity import sensitivity_axes
+
+    rig = Machine.from_yaml(Path(__file__).resolve().parents[2]
+                            / "config/machines/rig_two_bearing.yaml")
+    assert sensitivity_axes(rig) == ("x",)
+    assert sensitivity_axes(rig_with_a_seal()) == ("x", "y")
+    skew = rotor({"kxx": 1.0e6, "kyy": 1.0e6, "kxy": 2.0e5, "kyx": -2.0e5}, {"k": 1.0e6})
+    assert sensitivity_axes(skew) == ("x",)  # the same seen from every direction

@@ -27,6 +27,7 @@ from std_srvs.srv import Trigger
 
 import amb_analysis as aa
 from amb_analysis.outputs import write_result
+from amb_analysis.sensitivity import sensitivity_axes
 from amb_analysis.units import RPM
 from amb_model.machine import BEARING_NAME, Machine
 from amb_model.node_main import run_node
@@ -178,10 +179,15 @@ class AnalysisNode(Node):
         f = np.linspace(1.0, float(p["frequency_max_hz"]), int(p["n_frequencies"]))
         files, summary = [], {}
         for name in names:
-            r = aa.sensitivity(p["m"], name, f, speed=float(p["speed_rpm"]) * RPM)
-            files += self._write(r, p["out"], f"sensitivity_{name}")
-            summary[name] = {"peak": r.peak, "peak_frequency_hz": r.peak_frequency_hz,
-                             "zone": r.zone}
+            worst = None  # both axes when they differ (anisotropic supports): the worse one
+            for axis in sensitivity_axes(p["m"]):
+                r = aa.sensitivity(p["m"], name, f, speed=float(p["speed_rpm"]) * RPM,
+                                   axis=axis)
+                files += self._write(r, p["out"], f"sensitivity_{name}")
+                if worst is None or r.peak > worst.peak:
+                    worst = r
+            summary[name] = {"peak": worst.peak, "peak_frequency_hz": worst.peak_frequency_hz,
+                             "zone": worst.zone, "axis": worst.axis}
         return files, summary
 
 

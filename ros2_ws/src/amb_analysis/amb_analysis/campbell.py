@@ -104,14 +104,12 @@ class Campbell:
             kind = f"{word} {kind.split(' ', 1)[-1]}"
         return kind_at(kind, complex(self.eigenvalues[i, j]))
 
-    def forward_at(self, i: int, j: int) -> bool:
-        """Mode ``j`` whirls forward at ``speeds[i]`` (its orbit, or the sign of Im s)."""
-        return self.kind_at(i, j).startswith("forward")
-
     def _crossings(self) -> list[tuple[float, int]]:
-        """(speed, column) where a forward-whirling line (Im s > 0, and with anisotropic
-        supports a forward orbit at the nearer sweep point) meets Im s = Omega: a sign
-        change of Im s - Omega between sweep points (interpolated), or an exact hit.
+        """(speed, column) where a line with Im s > 0 meets Im s = Omega: a sign change of
+        Im s - Omega between sweep points (interpolated), or an exact hit at a point.
+        With anisotropic supports every whirl is Im s > 0 and every such crossing counts,
+        a backward-whirling orbit's too: its orbit is an ellipse, so the unbalance
+        excites it as well (the split pair of a Jeffcott rotor has two critical speeds).
         Whirl below 1e-5 of the top sweep speed counts as none: the round-off whirl of a
         free rotor's rigid-body eigenvalues is no critical speed."""
         out = []
@@ -128,8 +126,7 @@ class Campbell:
                 else:
                     continue
                 speed = W[i] + t * (W[i + 1] - W[i])
-                if w[i, j] + t * (w[i + 1, j] - w[i, j]) > tiny and \
-                        self.forward_at(i if t < 0.5 else i + 1, j):
+                if w[i, j] + t * (w[i + 1, j] - w[i, j]) > tiny:
                     out.append((float(speed), j))
         return sorted(out)
 

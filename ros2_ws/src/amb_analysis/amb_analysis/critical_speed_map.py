@@ -25,7 +25,7 @@ import scipy.linalg as la
 
 from amb_controller.laws import controller_tf, first_order_lag
 from amb_model.assembly import assemble
-from amb_model.machine import Machine, MagneticBearing
+from amb_model.machine import Machine, MachineError, MagneticBearing
 
 from . import arguments, export
 
@@ -143,6 +143,11 @@ def critical_speed_map(machine: Machine, stiffness, n_modes: int = 4,
     k = arguments.sweep("stiffness", stiffness, positive=True, ascending=True)
     n_modes = arguments.count("n_modes", n_modes, minimum=1)
     model = assemble(machine)
+    coupled = [f"supports[{i}]" for i, s in enumerate(machine.supports) if not s.isotropic]
+    if coupled:  # K holds only the average stiffness of such a support
+        raise MachineError(f"{', '.join(coupled)}: the critical speed map takes supports "
+                           "that are the same in x and y and uncoupled only (it is a map of "
+                           "undamped synchronous modes of the symmetric stiffness)")
     M, K, G = (x.toarray() for x in (model.M, model.K, model.G))
     S = _spring_matrix(machine, model.n_dofs, model.n_rotor_nodes)
     B = M - G

@@ -20,7 +20,7 @@ from amb_model.rotor_properties import rotor_mass
 
 from .campbell import campbell
 from .eigen import eigenvalues
-from .sensitivity import sensitivity
+from .sensitivity import sensitivity, sensitivity_axes
 from .tables import critical_speed_lines, mode_table, stability_verdict
 from .units import RPM
 
@@ -80,10 +80,11 @@ def summarise(machine: Machine) -> list[str]:
         lines.append(f"    + {len(ctrl)} controller modes, slowest decay {slowest:.3g} 1/s")
     lines += ["  " + critical_speed_lines(result)]
     for b in machine.magnetic_bearings:
-        s = sensitivity(machine, b.name, FREQUENCIES_HZ)
-        zone = f"zone {s.zone}" if s.stable else "unstable loop: no ISO 14839-3 zone"
-        lines.append(f"  sensitivity {b.name}.x at rest: {zone}, peak {s.peak:.2f} "
-                     f"({20 * np.log10(s.peak):.1f} dB) at {s.peak_frequency_hz:.0f} Hz")
+        for axis in sensitivity_axes(machine):
+            s = sensitivity(machine, b.name, FREQUENCIES_HZ, axis=axis)
+            zone = f"zone {s.zone}" if s.stable else "unstable loop: no ISO 14839-3 zone"
+            lines.append(f"  sensitivity {b.name}.{axis} at rest: {zone}, peak {s.peak:.2f} "
+                         f"({20 * np.log10(s.peak):.1f} dB) at {s.peak_frequency_hz:.0f} Hz")
     return lines
 
 

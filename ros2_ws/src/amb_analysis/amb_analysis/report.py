@@ -33,7 +33,7 @@ from .api617 import Api617Audit, api617
 from .campbell import CRITICAL_DAMPING_RATIO, Campbell, campbell, eigen_loci
 from .iso14839 import UNSTABLE
 from .response import UnbalanceResponse, unbalance_response
-from .sensitivity import Sensitivity, sensitivity
+from .sensitivity import Sensitivity, sensitivity, sensitivity_axes
 from .tables import critical_speed_lines, stability_verdict
 from .units import RPM, RPM_PER_RAD_S
 
@@ -94,8 +94,9 @@ def design_report(machine: Machine, operating_range_rpm: tuple[float, float] | N
         if operating_range_rpm and machine.magnetic_bearings:
             audit = api617(machine, resp_speeds, operating_range_rpm)
     sens_speeds = [0.0] + ([operating_range_rpm[1] * RPM] if operating_range_rpm else [])
-    sens = [sensitivity(machine, b.name, FREQUENCIES_HZ, speed=w, axis="x")
-            for w in sens_speeds for b in machine.magnetic_bearings]
+    sens = [sensitivity(machine, b.name, FREQUENCIES_HZ, speed=w, axis=axis)
+            for w in sens_speeds for b in machine.magnetic_bearings
+            for axis in sensitivity_axes(machine)]
     rep = DesignReport(machine, operating_range_rpm, c, loci, unb, sens, audit,
                        plausibility_warnings(machine))
     rep.verdicts = _verdicts(rep)

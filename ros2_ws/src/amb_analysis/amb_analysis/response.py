@@ -131,7 +131,8 @@ class UnbalanceResponse:
     def summary(self) -> dict[str, Any]:
         return {"machine": self.machine_name, "stable_everywhere": bool(np.all(self.stable)),
                 "stable": self.stable.tolist(), "least_decay": self.least_decay.tolist(),
-                "amplitude": "0-peak (major semi-axis of the orbit) [m]",
+                "amplitude": ("0-peak (major semi-axis of the orbit) [m]" if self.elliptical
+                              else "0-peak (orbit radius) [m]"),
                 "peaks": self.peaks(),
                 "max_current_A": (float(self.current_amplitude.max()) if self.current.size
                                   else 0.0)}
@@ -317,6 +318,11 @@ def _anisotropic_unbalance(machine: Machine, loop, speeds: np.ndarray, nodes, b:
     backward = np.empty_like(forward)
     with sweep_warnings("unbalance_response"):
         for i, w in enumerate(speeds):
+            if w == 0:  # no forcing at rest (where A may be singular)
+                forward[i] = backward[i] = 0.0
+                if progress is not None:
+                    progress(i + 1, speeds.size)
+                continue
             try:
                 w2 = la.solve(1j * w * eye - loop.real_A(w), w**2 * rhs, check_finite=False)
             except la.LinAlgError:

@@ -100,9 +100,10 @@ def make_plan(path: Path, steps: int,
     highest = max(at_rest.whirl[0, j] for j in rigid)  # rad/s
     # the forward whirl of a rigid mode stiffens with speed: sweep well past it
     result = campbell(machine, np.linspace(0.0, 3.0 * highest, 151))
-    # the mode numbers of the sweep itself (with anisotropic supports, which columns a
-    # sweep keeps can depend on its range; the same at rest for an isotropic machine)
-    rigid = rigid_body_modes(result, bending_hz)
+    if result.backward_share is not None:
+        # anisotropic supports: which columns a sweep keeps can depend on its range, so
+        # the rigid modes are numbered in the sweep the plan keeps
+        rigid = rigid_body_modes(result, bending_hz)
     # every 1x crossing of a rigid mode, the well-damped ones too (they set the run-up)
     crit = [r["speed"] for r in result.crossings() if r["mode"] in rigid]
     if not crit:

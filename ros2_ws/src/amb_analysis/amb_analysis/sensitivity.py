@@ -102,6 +102,15 @@ def _real_form(A: np.ndarray, A_conj: np.ndarray | None = None) -> np.ndarray:
     return R
 
 
+def sensitivity_axes(machine: Machine) -> tuple[str, ...]:
+    """The axes whose sensitivity differs: ``("x",)`` for a machine the same in every
+    direction (y is x turned by 90 degrees), ``("x", "y")`` with supports that differ in
+    x and y."""
+    from amb_model.plant import anisotropic_supports
+
+    return ("x", "y") if anisotropic_supports(machine) else ("x",)
+
+
 def sensitivity(
     machine: Machine,
     bearing: str,

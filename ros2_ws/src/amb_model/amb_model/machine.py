@@ -209,7 +209,6 @@ class Rotor(_Section):
         return self.n_elements + 1
 
 
-_AXIS_TERMS = ("kxx", "kyy", "kxy", "kyx", "cxx", "cyy", "cxy", "cyx")
 
 
 class Support(_Section):
@@ -218,8 +217,8 @@ class Support(_Section):
     ``K = [[kxx, kxy], [kyx, kyy]]`` and ``C = [[cxx, cxy], [cyx, cyy]]`` (N/m, N s/m)."""
 
     node: StrictInt = Field(ge=0)
-    k: float | None = Field(default=None, ge=0, le=STIFFNESS_MAX)  # N/m
-    c: float | None = Field(default=None, ge=0, le=DAMPING_MAX)  # N s/m
+    k: float = Field(default=0.0, ge=0, le=STIFFNESS_MAX)  # N/m
+    c: float = Field(default=0.0, ge=0, le=DAMPING_MAX)  # N s/m
     kxx: float | None = Field(default=None, ge=0, le=STIFFNESS_MAX)
     kyy: float | None = Field(default=None, ge=0, le=STIFFNESS_MAX)
     kxy: float = Field(default=0.0, ge=-STIFFNESS_MAX, le=STIFFNESS_MAX)
@@ -232,17 +231,19 @@ class Support(_Section):
 
     @model_validator(mode="after")
     def _either_isotropic_or_axis_terms(self) -> Support:
-        axis = [key for key in _AXIS_TERMS if key in self.model_fields_set]
-        iso = [key for key in ("k", "c") if key in self.model_fields_set]
-        if axis and iso:
-            raise ValueError(f"give either k/c or the axis terms, not both (got {iso} and "
-                             f"{axis})")
-        for group in (("kxx", "kyy", "kxy", "kyx"), ("cxx", "cyy", "cxy", "cyx")):
-            given = [key for key in group if key in self.model_fields_set]
-            direct = [key for key in group[:2] if key not in self.model_fields_set]
-            if given and direct:
-                raise ValueError(f"{given} need the direct terms {list(group[:2])} both "
-                                 f"(missing {direct})")
+        # by value, not by the keys given: a dumped support (every field written, the
+        # unused ones None or 0) must load back as it was
+        for letter in ("k", "c"):
+            direct = [letter + a for a in ("xx", "yy")]
+            cross = [letter + a for a in ("xy", "yx")]
+            given = [key for key in direct if getattr(self, key) is not None]
+            given += [key for key in cross if getattr(self, key) != 0]
+            if given and getattr(self, letter) != 0:
+                raise ValueError(f"give either {letter} or the axis terms {given}, not both")
+            missing = [key for key in direct if getattr(self, key) is None]
+            if given and missing:
+                raise ValueError(f"{given} need the direct terms {direct} both (missing "
+                                 f"{missing})")
         return self
 
     def _matrix(self, letter: str) -> np.ndarray:
@@ -250,7 +251,7 @@ class Support(_Section):
         axis terms ``[[xx, xy], [yx, yy]]``."""
         xx, yy = getattr(self, letter + "xx"), getattr(self, letter + "yy")
         if xx is None or yy is None:
-            value = getattr(self, letter) or 0.0
+            value = getattr(self, letter)
             return np.array([[value, 0.0], [0.0, value]])
         return np.array([[xx, getattr(self, letter + "xy")], [getattr(self, letter + "yx"), yy]])
 
@@ -266,7 +267,9 @@ class Support(_Section):
 
     @property
     def isotropic(self) -> bool:
-        """The same in x and y, uncoupled: the complex-coordinate model holds it as it is."""
+        """The same in x and y and uncoupled (``k``/``c`` alone). A cross-coupling with
+        ``kxy = -kyx`` is not, though the complex-coordinate model holds it too
+        (``plant.anisotropic_supports`` names the supports that need conj(q))."""
         return all(m[0, 1] == 0 and m[1, 0] == 0 and m[0, 0] == m[1, 1]
                    for m in (self.stiffness, self.damping))
 

@@ -63,7 +63,7 @@ def reduce(model: MechanicalModel, guyan: bool = True, n_modes: int | None = Non
 
 def modal_damping(basis: ModalBasis, zeta: float) -> np.ndarray:
     """Equivalent viscous damping in the modal coordinates, ``diag(2 zeta omega_i)``
-    [N s/m per unit modal mass]: with mass-normalised modes (``Phi^T M Phi = I``) each
+    [1/s, per unit modal mass]: with mass-normalised modes (``Phi^T M Phi = I``) each
     mode of the natural system alone then has the damping ratio ``zeta`` (its roots
     ``-zeta omega_i +- j omega_i sqrt(1 - zeta^2)``). Non-rotating: it does not add the
     rotating-damping terms of ``rotor.rotating_damping``."""
