@@ -55,3 +55,49 @@ def test_a_callback_that_raises_surfaces_from_spin_once_at_once(kind, context):
             ex.spin_once(timeout_sec=0.1)
     assert len(calls) == 1  # the first failure ends the loop, nothing runs after it
     node.destroy_node()
+
+
+def test_a_sigint_that_lands_in_the_error_handling_is_still_a_clean_stop(monkeypatch):
+    """Seen in `make demo` (1 run in 20): at the end of a run rclpy's handler shut the
+    context down, the model's loop raised, and the Python SIGINT handler then raised
+    KeyboardInterrupt inside ``rclpy.ok()`` in the error branch: exit -2. The node must
+    still close, destroy itself and return normally."""
+    import signal
+
+    from amb_model import node_main
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", "1")
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    old_handler = signal.getsignal(signal.SIGINT)
+    closed = []
+
+    def factory():
+        node = rclpy.create_node("sigint_race")
+
+        def run(executor) -> None:
+            raise RuntimeError("context is not valid")  # what the shut-down spin raises
+
+        node.run = run
+        node.close = lambda: closed.append(True)
+        return node
+
+    real_ok = rclpy.ok
+    calls = []
+
+    def ok_interrupted(*a, **k) -> bool:
+        calls.append(1)
+        if len(calls) == 1:
+            raise KeyboardInterrupt  # the Python handler firing inside rclpy.ok()
+        return real_ok(*a, **k)
+
+    monkeypatch.setattr(rclpy, "ok", ok_interrupted)
+    try:
+        try:
+            node_main.run_node(factory)  # returns: no KeyboardInterrupt, no RuntimeError
+        except KeyboardInterrupt:  # (caught here: it would stop the whole pytest session)
+            pytest.fail("KeyboardInterrupt escaped run_node: the node would exit -2")
+    finally:
+        signal.signal(signal.SIGINT, old_handler)
+        node_main._stopping.clear()
+    assert closed == [True] and calls
+    assert not real_ok()  # the context was shut down
