@@ -55,6 +55,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--dt", type=float, help="sample period [s] (default: the plan's)")
     ap.add_argument("--period", type=float, default=5.0, help="RSS sampling period [s]")
     a = ap.parse_args(argv)
+    a.machine = a.machine.resolve()  # the nodes run in a temporary folder of their own
     machine = Machine.from_yaml(a.machine)
     dt = a.dt or make_plan(a.machine, 1000).dt
     decay = least_decay_sampled(machine, np.array([0.0]), dt)
@@ -104,6 +105,11 @@ def main(argv: list[str] | None = None) -> int:
             if not (model.alive() and ctrl.alive()):
                 print("twin soak: a node exited:\n" + model.output()[-2000:]
                       + ctrl.output()[-2000:])
+                break
+            if now - t0 > WARMUP + 40.0 and int(last.get("steps", 0)) == 0:
+                print("twin soak: the model has not stepped after "
+                      f"{now - t0:.0f} s; its last status: {last.get('message', 'none')!r}\n"
+                      + model.output()[-1500:] + ctrl.output()[-1500:])
                 break
             rows.append((now - t0, rss_kib(model.pid), rss_kib(ctrl.pid),
                          int(last.get("steps", 0)), int(last.get("late", 0)),
