@@ -286,19 +286,27 @@ def unbalance_response(machine: Machine, speeds, nodes=None, progress=None,
                 result[i] = direct(w)
                 if progress is not None:
                     progress(i + 1, speeds.size)
+    return _response(machine, loop, speeds, nodes, result)
+
+
+def _response(machine: Machine, loop, speeds: np.ndarray, nodes, forward: np.ndarray,
+              backward: np.ndarray | None = None) -> UnbalanceResponse:
+    """The result from the solved outputs ``[nodes, sensors, currents]`` per speed (``Z+``,
+    and ``Z-`` when the orbits are ellipses), with the loop's stability at each speed."""
     nn, nb = len(nodes), len(loop.loops)
+
+    def split(x: np.ndarray | None) -> tuple:
+        return (None,) * 3 if x is None else (x[:, :nn], x[:, nn:nn + nb], x[:, nn + nb:])
+
+    (z, sensor, current), (zb, sensor_b, current_b) = split(forward), split(backward)
     stability = loop_stability(loop, speeds)
     return UnbalanceResponse(
-        speeds=speeds,
-        nodes=nodes,
-        displacement=result[:, :nn],
-        sensor_displacement=result[:, nn:nn + nb],
-        current=result[:, nn + nb:],
-        bearings=tuple(b.name for b in loop.loops),
-        machine_name=machine.name,
-        least_damped=stability.least_damped,
+        speeds=speeds, nodes=nodes, displacement=z, sensor_displacement=sensor,
+        current=current, bearings=tuple(b.name for b in loop.loops),
+        machine_name=machine.name, least_damped=stability.least_damped,
         clearances=tuple(b.clearance for b in machine.magnetic_bearings),
-        loop_stable=stability.stable,
+        loop_stable=stability.stable, backward=zb, sensor_backward=sensor_b,
+        current_backward=current_b,
     )
 
 
@@ -331,19 +339,7 @@ def _anisotropic_unbalance(machine: Machine, loop, speeds: np.ndarray, nodes, b:
             forward[i], backward[i] = out @ w2[:n], (out @ w2[n:]).conj()
             if progress is not None:
                 progress(i + 1, speeds.size)
-    nn, nb = len(nodes), len(loop.loops)
-    stability = loop_stability(loop, speeds)
-    return UnbalanceResponse(
-        speeds=speeds, nodes=nodes,
-        displacement=forward[:, :nn], sensor_displacement=forward[:, nn:nn + nb],
-        current=forward[:, nn + nb:],
-        bearings=tuple(bl.name for bl in loop.loops), machine_name=machine.name,
-        least_damped=stability.least_damped,
-        clearances=tuple(bm.clearance for bm in machine.magnetic_bearings),
-        loop_stable=stability.stable,
-        backward=backward[:, :nn], sensor_backward=backward[:, nn:nn + nb],
-        current_backward=backward[:, nn + nb:],
-    )
+    return _response(machine, loop, speeds, nodes, forward, backward)
 
 
 def static_response(machine: Machine, speed: float = 0.0) -> StaticResponse:
