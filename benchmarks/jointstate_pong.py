@@ -1,11 +1,14 @@
 """The bare half of the JointState ping-pong of benchmarks/twin_speed.py: answers every
 JointState on /bench/ping with one on /bench/pong carrying the same stamp, the way the
 controller node answers a sample (same message type, QoS and executor), and nothing else.
-Run by twin_speed.py as a process: ``python benchmarks/jointstate_pong.py [events]``."""
+Run by twin_speed.py as a process: ``python benchmarks/jointstate_pong.py [events|waitset]``
+(``waitset``: the ping is waited for on its own wait set, :mod:`amb_model.subscription_wait`,
+as the controller node waits for samples, with the executor spun every 0.1 s)."""
 
 from __future__ import annotations
 
 import sys
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -25,16 +28,28 @@ def main() -> None:
         out.effort = [-v for v in msg.position]
         pub.publish(out)
 
-    node.create_subscription(JointState, "/bench/ping", answer, qos)
+    sub = node.create_subscription(JointState, "/bench/ping", answer, qos)
+    fast = None
+    if "waitset" in sys.argv[1:]:
+        from amb_model.subscription_wait import SubscriptionWait
+        fast = SubscriptionWait(sub, node.context)
     if "events" in sys.argv[1:]:
         from rclpy.experimental import EventsExecutor
         executor = EventsExecutor()
     else:
         executor = SingleThreadedExecutor()
     executor.add_node(node)
+    next_spin = 0.0
     try:
         while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+            if fast is None:
+                executor.spin_once(timeout_sec=0.1)
+                continue
+            for msg in fast.wait(0.1):
+                answer(msg)
+            if time.monotonic() >= next_spin:  # the rest of the node, now and then
+                executor.spin_once(timeout_sec=0.0)
+                next_spin = time.monotonic() + 0.1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -1,8 +1,10 @@
 """Realtime soak of the twin: model + controller nodes for M minutes, memory sampled.
 
 ``.venv/bin/python benchmarks/twin_soak.py [--minutes M] [--machine F] [--dt S]``
-(default 1 minute, the paper's motor ``config/machines/five_axis_motor.yaml`` at the
-sample period the run planning picks for it). Before starting it checks that the sampled
+(default 1 minute, ``examples/rig_1khz_sprung.yaml`` at its ``twin.dt``, 1 ms: a loop that
+stays damped with up to 20 samples of delay, so that on a host whose round trip exceeds
+the period the soak still measures the twin software rather than a rotor that ran away;
+a machine without ``twin.dt`` runs at the sample period the run planning picks). Before starting it checks that the sampled
 loop of the machine's own controller is stable at that dt. It then runs the model node in
 realtime mode and the controller node (own ROS domain, loopback), samples the resident
 memory (VmRSS, /proc/<pid>/status) of both every few seconds and the model's
@@ -51,13 +53,13 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", type=float, default=1.0)
-    ap.add_argument("--machine", type=Path, default=REPO / "config/machines/five_axis_motor.yaml")
+    ap.add_argument("--machine", type=Path, default=REPO / "examples/rig_1khz_sprung.yaml")
     ap.add_argument("--dt", type=float, help="sample period [s] (default: the plan's)")
     ap.add_argument("--period", type=float, default=5.0, help="RSS sampling period [s]")
     a = ap.parse_args(argv)
     a.machine = a.machine.resolve()  # the nodes run in a temporary folder of their own
     machine = Machine.from_yaml(a.machine)
-    dt = a.dt or make_plan(a.machine, 1000).dt
+    dt = a.dt or machine.twin.dt or make_plan(a.machine, 1000).dt
     decay = least_decay_sampled(machine, np.array([0.0]), dt)
     print(f"twin soak: {machine.name}, realtime at dt {dt * 1e6:g} us for {a.minutes:g} min; "
           f"sampled loop at rest: least decay {decay:.3g} 1/s "

@@ -3,9 +3,12 @@
 1. core step compute times: the model (measure + step, linear and nonlinear actuator law)
    and the controller bank, in-process;
 2. a bare JointState ping-pong between two processes (``benchmarks/jointstate_pong.py``:
-   the same message type, QoS and executor as the nodes) - the topic round-trip limit;
+   the same message type and QoS as the nodes), with each side waiting in rclpy's
+   single-threaded executor, in the events executor, and on a wait set of the one
+   subscription (``waitset``: :mod:`amb_model.subscription_wait`, what the nodes do) - the
+   topic round-trip limit;
 3. lockstep on the rig: model + controller nodes, closed-loop steps per wall second, and
-   their ratio to the ping-pong rate of (2);
+   their ratio to the wait-set ping-pong rate of (2) (the same waiting as the nodes);
 4. realtime (``amb_bringup.realtime_run``) on ``examples/rig_1khz.yaml`` at 1, 2 and 5 kHz:
    achieved rate, drift, arrival-interval percentiles, late currents, overruns.
 
@@ -79,7 +82,7 @@ def ping_pong(env: dict, tmp: Path, probe, n: int, executor: str) -> float:
     from sensor_msgs.msg import JointState
 
     cmd = [sys.executable, str(REPO / "benchmarks" / "jointstate_pong.py")]
-    pong = subprocess.Popen(cmd + ([executor] if executor == "events" else []), env=env,
+    pong = subprocess.Popen(cmd + ([executor] if executor != "single" else []), env=env,
                             cwd=tmp, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     try:
         qos = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
@@ -89,6 +92,10 @@ def ping_pong(env: dict, tmp: Path, probe, n: int, executor: str) -> float:
             JointState, "/bench/pong", lambda m: got.append(m.header.stamp.nanosec), qos)
         probe.spin_until(lambda: pub.get_subscription_count() > 0
                          and sub.get_publisher_count() > 0, 60, "the pong process")
+        fast = None
+        if executor == "waitset":
+            from amb_model.subscription_wait import SubscriptionWait
+            fast = SubscriptionWait(sub, probe.node.context)
         msg = JointState(name=["A.x", "A.y", "B.x", "B.y"], position=[1e-5, 0.0, 0.0, 0.0])
         t_start = 0.0
         for k in range(1, n + 1):
@@ -97,7 +104,10 @@ def ping_pong(env: dict, tmp: Path, probe, n: int, executor: str) -> float:
             msg.header.stamp.nanosec = k
             pub.publish(msg)
             while not got or got[-1] != k:
-                probe.executor.spin_once(timeout_sec=1.0)
+                if fast is None:
+                    probe.executor.spin_once(timeout_sec=1.0)
+                else:
+                    got += [m.header.stamp.nanosec for m in fast.wait(1.0)]
         rate = (n - 199) / (time.perf_counter() - t_start)
         probe.node.destroy_subscription(sub)
         probe.node.destroy_publisher(pub)
@@ -151,13 +161,16 @@ def main(argv: list[str] | None = None) -> int:
     try:
         print("2. bare JointState ping-pong between two processes:")
         pp = {}
-        for ex in ("single", "events"):
+        for ex in ("single", "events", "waitset"):
             pp[ex] = ping_pong(env, tmp, probe, 3000, ex)
-            print(f"  {ex:6s} executor on the pong side: {pp[ex]:.0f} round trips/s")
+            how = {"single": "single-threaded executor on both sides",
+                   "events": "events executor on the pong side",
+                   "waitset": "a wait set on both sides"}[ex]
+            print(f"  {how}: {pp[ex]:.0f} round trips/s")
         print("3. lockstep, rig_two_bearing, model + controller nodes:")
         rate, codes = lockstep_rate(env, tmp, probe, n_lock)
         print(f"  {rate:.0f} closed-loop steps/s ({n_lock} steps; exit codes {codes}); "
-              f"ratio to the ping-pong (single executor) {rate / pp['single']:.2f} "
+              f"ratio to the wait-set ping-pong {rate / pp['waitset']:.2f} "
               f"(target >= 0.8; >= 2000 steps/s)")
     finally:
         probe.close()
@@ -174,8 +187,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  model step p50 linear {core['model_linear']:.1f} us, nonlinear "
           f"{core['model_nonlinear']:.1f} us (target <= 20); controller "
           f"{core['controller']:.1f} us (target <= 15)")
-    print(f"  lockstep {rate:.0f} steps/s = {rate / pp['single']:.2f} x ping-pong "
-          f"{pp['single']:.0f}/s (events-executor pong {pp['events']:.0f}/s)")
+    print(f"  lockstep {rate:.0f} steps/s = {rate / pp['waitset']:.2f} x the wait-set "
+          f"ping-pong {pp['waitset']:.0f}/s (single executor {pp['single']:.0f}/s, events "
+          f"executor {pp['events']:.0f}/s)")
     for r in results:
         if r.samples < 2:
             print(f"  realtime {1 / r.dt:.0f} Hz: no samples in the window"

@@ -21,3 +21,4 @@
     min_subscribers: 1
     max_steps: 0              # 0 = run on
     status_period: 0.1        # s wall
+    realtime_warmup: 0.5      # s of rotor time stepped sample by sample before the realtime clock

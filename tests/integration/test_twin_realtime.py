@@ -48,6 +48,8 @@ def test_realtime_keeps_time_counts_every_overrun_and_catches_a_stall_up(tmp_pat
         last = b.latest(cb.TWIN)
         assert int(last["skipped"]) >= 250 and int(last["lost_ticks"]) == 0, last
         assert last["fault"] == "" and int(last["ticks"]) >= 1500
+        # 0.5 s (realtime_warmup) stepped one answered sample at a time before the clock
+        assert int(last["warmup_samples"]) == 500, last
     finally:
         codes = b.close()
     assert codes["model"] == 0 and not b.bad, model.output()[-2000:]
@@ -59,6 +61,9 @@ def test_realtime_keeps_time_counts_every_overrun_and_catches_a_stall_up(tmp_pat
     # any it was too slow to take too; never a dt mismatch
     ctrl = b.latest(cb.CTRL)
     assert int(ctrl["gaps"]) >= 250 and ctrl["dt_mismatch"] == "0", ctrl
+    # it learnt the mode from the model's /diagnostics, with no new subscription (whose
+    # discovery once cost the first samples their answers)
+    assert ctrl["newest_only"] == "True" and int(ctrl["superseded"]) >= 0, ctrl
     print(f"outcome: {summary['steps']} steps, {last['overruns']} overruns, "
           f"{summary['skipped']} samples skipped ({ctrl['gaps']} gaps at the controller), "
           f"drift {last['drift_ticks']} ticks, tick lateness p99 {last.get('lateness_p99_us')} us,"

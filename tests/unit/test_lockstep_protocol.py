@@ -210,6 +210,33 @@ def test_realtime_holds_counts_late_and_missing_and_never_waits():
     np.testing.assert_array_equal(h.realtime_take(), [3, 3, 3, 3])
 
 
+def test_realtime_warm_up_steps_each_answered_sample_before_the_clock_starts():
+    """``warmup`` samples go one by one, each stepped with its own answer (none late or
+    missing however slow), and only then does realtime_start say "start"; a silent
+    controller during the warm-up is an ERROR after current_timeout."""
+    p, clock = proto(mode="realtime", warmup=3, current_timeout=0.2)
+    assert p.realtime_start(True) == "publish"
+    for k in range(3):
+        assert p.realtime_start(True) == "wait"  # sample k out, not answered yet
+        clock.t += 0.05  # a slow first answer: no deadline runs yet
+        assert p.on_currents(p.stamp, [], [k, k, k, k]) == "accepted"
+        assert p.realtime_start(True) == "warm" and p.state == "warm_up"
+        np.testing.assert_array_equal(p.realtime_warm_take(), [k, k, k, k])
+        assert p.state == "warm_up" and p.k == k + 1
+        p.realtime_sent()
+    assert p.warmed == 3 and p.values()["warmup_samples"] == 3
+    assert p.late == p.missing == p.unanswered_steps == 0 and p.steps == 3
+    level, text = p.status()
+    assert level == 1 and text.startswith("warm-up: 3 of 3 samples")
+    clock.t += 0.3  # sample 3 out and silent for longer than current_timeout
+    level, text = p.status()
+    assert level == 2 and "sample 3 (t = 0.0003 s) out for 0.3 s" in text
+    assert p.on_currents(p.stamp, [], [9, 9, 9, 9]) == "accepted"
+    assert p.realtime_start(True) == "start" and p.state == "running"
+    with pytest.raises(ValueError, match="warmup"):
+        proto(mode="realtime", warmup=-1)
+
+
 def test_fault_stops_and_reset_restarts_the_handshake_with_the_stamps_counting():
     p, clock = proto(max_steps=0)
     start(p)

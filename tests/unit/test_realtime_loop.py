@@ -265,3 +265,28 @@ def test_the_1khz_rig_is_as_damped_as_its_file_says():
         assert s.real.max() < 0
         osc = s[np.abs(s.imag) > 1.0]
         assert float((-osc.real / np.abs(osc)).min()) == pytest.approx(zeta, abs=0.005)
+
+
+def test_the_sprung_soak_rig_is_as_damped_as_its_file_says():
+    """examples/rig_1khz_sprung.yaml claims a least damping ratio of 0.21, 0.18, 0.20,
+    0.17, 0.11 and 0.06 at 1 ms with 1, 2, 3, 5, 10 and 20 samples of delay, and stability
+    without control (its supports outweigh the magnets' negative stiffness): the soak
+    relies on both. The rig without the supports is unstable open loop."""
+    m = Machine.from_yaml(REPO / "examples" / "rig_1khz_sprung.yaml")
+    for delay, zeta in ((1, 0.21), (2, 0.177), (3, 0.203), (5, 0.171), (10, 0.109),
+                        (20, 0.059)):
+        s = discrete_eigenvalues(m, 0.0, 1e-3, delay_steps=delay - 1, mode="realtime")
+        s = s[np.isfinite(s)]
+        assert s.real.max() < 0
+        osc = s[np.abs(s.imag) > 1.0]
+        assert float((-osc.real / np.abs(osc)).min()) == pytest.approx(zeta, abs=0.005)
+    from amb_model.plant import modal_plant
+
+    def open_loop_growth(machine: Machine) -> float:
+        """Largest Re s [1/s] of the rotor with the bearings' negative stiffness (the
+        modal plant holds it) and no control current."""
+        return float(np.linalg.eigvals(modal_plant(machine).A(0.0)).real.max())
+
+    assert open_loop_growth(m) < 0
+    bare = Machine.from_yaml(REPO / "examples" / "rig_1khz.yaml")
+    assert open_loop_growth(bare) > 0

@@ -1,7 +1,8 @@
 """The realtime leg: ``python -m amb_bringup.realtime_run [MACHINE] [--seconds S] [--dt D]``.
 
-Starts the model in realtime mode and the controller as processes, lets the loop settle
-for a second, then measures for ``S`` seconds of wall time, from outside, with a probe
+Starts the model in realtime mode and the controller as processes, waits for the end of
+the model's warm-up (its realtime clock running), lets the loop settle for a second, then
+measures for ``S`` seconds of wall time, from outside, with a probe
 that receives every sample (:class:`RealtimeResult`):
 
 - the achieved rate (samples received per wall second) and the drift of the sample
@@ -39,6 +40,7 @@ from . import supervisor
 from .bag_file import header_stamp_ns
 
 MODEL_STATUS = TWIN_STATUS  # the model's loop status
+STARTING = (None, "waiting_for_discovery", "handshake", "warm_up")  # before the clock runs
 # What "holds real time" means here (docs/twin_contract.md, "Realtime")
 TARGETS = {"rate_fraction": 0.999, "drift_ticks": 1.0, "interval_p99_over_dt_us": 300.0,
            "late_fraction": 0.001}
@@ -212,6 +214,13 @@ def measure(machine_path: Path, seconds: float, dt: float | None = None,
             if dead is not None:
                 res.problems.append(f"{dead.name} exited with {dead.returncode}: "
                                     + " | ".join(dead.tail(5)))
+                return res
+            probe.spin_for(0.1)
+        # the warm-up (samples stepped one by one before the clock starts) is not realtime
+        while probe.status.get("state") in STARTING and not probe.faults:
+            if time.monotonic() > t_end:
+                res.problems.append(f"the model still starting after {timeout:.0f} s: "
+                                    f"{probe.status.get('state')}")
                 return res
             probe.spin_for(0.1)
         probe.spin_for(settle)

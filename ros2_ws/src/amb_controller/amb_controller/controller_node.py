@@ -24,6 +24,7 @@ import math
 import time
 
 import numpy as np
+import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
@@ -36,6 +37,7 @@ from amb_model.machine import Machine
 from amb_model.node_main import run_node
 from amb_model.node_parameters import Limit, declare, refusal
 from amb_model.plausibility import log_plausibility
+from amb_model.subscription_wait import SubscriptionWait
 from amb_model.twin import controller_settings, runaway_bounds
 
 from .channel import ControllerBank, watchdog_expired
@@ -54,6 +56,11 @@ PARAMETERS = {
     "status_period": (0.2, "wall period of /diagnostics [s]"),
     "allow_unstable": (False, "run a law whose sampled loop at dt is unstable"),
 }
+# s between executor spins while samples flow (status timer, watchdog, services,
+# parameters; the samples and /diagnostics have wait sets of their own): a spin_once costs
+# 0.4-1 ms here
+SERVICE_PERIOD = 0.02
+IDLE_AFTER = 0.05  # s without a sample before the loop leaves the waiting to the executor
 LIVE = {"gain_scale", "enabled", "watchdog_timeout", "status_period"}
 # ranges and read-only flags (amb_model.node_parameters): the machine and dt are fixed for
 # the node's life (dt must stay equal to the model's); a gain_scale above 10 is a typo
@@ -162,10 +169,15 @@ class ControllerNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         # the model's own dt (a model at a multiple of ours looks like one that skips)
         self._model_dt: float | None = None
-        self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
-        self._samples = self.create_subscription(JointState, "/amb/sensors", self._on_sample,
-                                                 qos)
-        self._newest_only = False
+        diags = self.create_subscription(DiagnosticArray, "/diagnostics",
+                                         self._on_diagnostics, 10)
+        self._diags = SubscriptionWait(diags, self.context)  # polled between samples
+        self._samples = self.create_subscription(JointState, "/amb/sensors",
+                                                 self._on_sample_msg, qos)
+        self._fast = SubscriptionWait(self._samples, self.context)
+        self._newest_only = False  # the model runs realtime (its /diagnostics say so)
+        self.superseded = 0  # realtime samples dropped unanswered for a newer one
+        self._t_taken: float | None = None  # monotonic [s] of the last samples taken
         self.create_service(SetBool, "~/enable", self._on_enable)
         self._timer = self.create_timer(self._period(), self._on_timer)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -240,6 +252,50 @@ class ControllerNode(Node):
         self._retime()  # every accepted change is applied: the timer too
         return SetParametersResult(successful=True)
 
+    def run(self, executor) -> None:
+        """The node's loop. While samples flow they are waited for on their own wait set
+        (:class:`SubscriptionWait`: a few µs per poll against a few hundred for an
+        executor's ``spin_once`` here) and answered at once; the executor (status timer,
+        watchdog, services, parameters, /diagnostics) is spun once every
+        ``SERVICE_PERIOD`` between them. With no sample for ``IDLE_AFTER``, the loop
+        leaves the waiting to the executor, which wakes on a sample too."""
+        next_service = 0.0
+        while rclpy.ok():
+            now = time.monotonic()
+            flowing = self._t_taken is not None and now - self._t_taken < IDLE_AFTER
+            if not flowing:  # idle: the executor waits on everything, samples too
+                executor.spin_once(timeout_sec=IDLE_AFTER)
+                next_service = time.monotonic() + SERVICE_PERIOD
+                continue
+            if now >= next_service:
+                executor.spin_once(timeout_sec=0.0)
+                next_service = now + SERVICE_PERIOD
+            msgs = self._fast.wait(max(0.0, next_service - time.monotonic()))
+            if msgs:
+                self._take(msgs)
+            for arr in self._diags.take_all():  # the model's mode and dt, a few µs
+                self._on_diagnostics(arr)
+
+    def close(self) -> None:
+        self._fast.close()
+        self._diags.close()
+
+    def _on_sample_msg(self, msg: JointState) -> None:
+        """A sample taken by the executor: with whatever else has arrived behind it."""
+        self._take([msg, *self._fast.take_all()])
+
+    def _take(self, msgs: list) -> None:
+        """Answer the samples taken, oldest first; against a realtime model only the
+        newest of them (the model has moved on from the older ones: a backlog answered in
+        order would make every answer late for good), the others counted as superseded.
+        Lockstep answers each (one is out at a time; a burst of bad ones is counted)."""
+        self._t_taken = time.monotonic()
+        if self._newest_only and len(msgs) > 1:
+            self.superseded += len(msgs) - 1
+            msgs = msgs[-1:]
+        for msg in msgs:
+            self._on_sample(msg)
+
     def _on_sample(self, msg: JointState) -> None:
         bank = self.bank
         if bank is None:
@@ -282,21 +338,13 @@ class ControllerNode(Node):
                 self._model_dt = v if math.isfinite(v) and v > 0 else None
             except ValueError:
                 self._model_dt = None
-            if values.get("mode") == "realtime" and not self._newest_only:
-                self._take_newest_only()
+            realtime = values.get("mode") == "realtime"
+            if realtime != self._newest_only:
+                self._newest_only = realtime
+                self.get_logger().info("the model runs realtime: answering the newest sample "
+                                       "only" if realtime else "the model runs lockstep: "
+                                       "answering every sample")
             return
-
-    def _take_newest_only(self) -> None:
-        """Against a realtime model only the newest sample is worth an answer: the model
-        has moved on from any older one, and a backlog answered in order would make every
-        answer late for good. The samples are then read at depth 1 (lockstep keeps the
-        deep queue: one sample is out at a time, and a burst of bad ones is counted)."""
-        self.destroy_subscription(self._samples)
-        self._samples = self.create_subscription(
-            JointState, "/amb/sensors", self._on_sample,
-            QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
-        self._newest_only = True
-        self.get_logger().info("the model runs realtime: answering the newest sample only")
 
     def _on_enable(self, request, response):
         if self.bank is None:
@@ -387,6 +435,7 @@ class ControllerNode(Node):
                 ("rejected", g.rejected_total),
                 *((f"rejected_{k}", v) for k, v in g.rejected.items()),
                 ("dt", self.bank.dt), ("dt_mismatch", g.dt_mismatch), ("gaps", g.gaps),
+                ("superseded", self.superseded), ("newest_only", self._newest_only),
                 ("saturated_samples", self._saturated_total),
                 *((f"peak_{n}_m", float(r)) for n, r in zip(self._bearings, self._peak,
                                                              strict=True)),

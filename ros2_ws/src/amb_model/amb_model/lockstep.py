@@ -61,8 +61,8 @@ __all__ = ["POLICIES", "REASONS", "STATES", "TWIN_STATUS", "check_vector", "Mode
 
 POLICIES = ("wait", "zero", "hold")
 REASONS = ("wrong_length", "unknown_names", "non_finite", "wrong_stamp")
-STATES = ("waiting_for_discovery", "handshake", "running", "waiting_for_currents",
-          "waiting_for_recorders", "fault", "done")
+STATES = ("waiting_for_discovery", "handshake", "warm_up", "running",
+          "waiting_for_currents", "waiting_for_recorders", "fault", "done")
 OK, WARN, ERROR = 0, 1, 2
 TWIN_STATUS = "amb_model: twin"  # the model's loop status on /diagnostics
 
@@ -97,20 +97,22 @@ class ModelProtocol:
     lockstep | realtime, ``on_missing_current`` wait | zero | hold, ``current_timeout``
     [s], ``recorders`` (int >= 0), ``recorder_window`` [samples], ``republish_period``
     [s], ``max_steps`` (0 = run on), ``first_sample`` the index of the first sample out
-    (stamps keep counting through reconfiguration)."""
+    (stamps keep counting through reconfiguration), ``warmup`` [samples] realtime only:
+    answered round trips stepped one by one before the deadlines start."""
 
     def __init__(self, names: Sequence[str], dt: float, *, mode: str = "lockstep",
                  on_missing_current: str = "wait", current_timeout: float = 0.2,
                  recorders: int = 0, recorder_window: int = 1000,
                  republish_period: float = 0.1, max_steps: int = 0, first_sample: int = 0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 warmup: int = 0, clock: Callable[[], float] = time.monotonic) -> None:
         if mode not in ("lockstep", "realtime"):
             raise ValueError(f"mode: expected lockstep or realtime, got {mode!r}")
         if on_missing_current not in POLICIES:
             raise ValueError(
                 f"on_missing_current: expected one of {POLICIES}, got {on_missing_current!r}")
         for key, v in (("recorders", recorders), ("recorder_window", recorder_window),
-                       ("max_steps", max_steps), ("first_sample", first_sample)):
+                       ("max_steps", max_steps), ("first_sample", first_sample),
+                       ("warmup", warmup)):
             if isinstance(v, bool) or not isinstance(v, int) or v < 0:
                 raise ValueError(f"{key}: must be an integer >= 0, got {v!r}")
         if recorder_window < 1:
@@ -132,6 +134,7 @@ class ModelProtocol:
         self.window = int(recorder_window)
         self.republish_period = float(republish_period)
         self.max_steps = int(max_steps)
+        self.warmup = int(warmup)
         self.clock = clock
         self.acks: dict[str, int] = {}  # recorder name -> newest acknowledged sample index
         self.required: list[str] = []  # the first n_recorders names heard
@@ -147,6 +150,7 @@ class ModelProtocol:
         self.state = "waiting_for_discovery"
         self.late = self.missing = self.repeats = self.unanswered_steps = 0
         self.skipped = 0  # realtime ticks caught up without their sample going out
+        self.warmed = 0  # realtime: warm-up samples stepped one by one (answered each)
         self.round_trips: list[float] = []  # [s] sample out -> answer accepted (recent)
         self.rejected = dict.fromkeys(REASONS, 0)
         self.steps = 0
@@ -341,10 +345,20 @@ class ModelProtocol:
 
     def realtime_start(self, discovered: bool) -> str:
         """Realtime start, a handshake like lockstep's (a falling rotor before any
-        controller is heard is not a test of it): ``"wait"`` (spin: not discovered yet, or
-        sample k out and not answered), ``"publish"`` (publish sample k: the first time,
-        and again every ``republish_period``), ``"start"`` (its answer is in: anchor the
-        deadlines now; the first tick steps with that answer)."""
+        controller is heard is not a test of it), then ``warmup`` samples stepped one by
+        one, each with its answer: ``"wait"`` (spin: not discovered yet, or sample k out
+        and not answered), ``"publish"`` (publish sample k: the first time, and again
+        every ``republish_period``), ``"warm"`` (its answer is in and the warm-up is not
+        over: step with :meth:`realtime_take`, then publish the next sample), ``"start"``
+        (its answer is in: anchor the deadlines now; the first tick steps with that
+        answer).
+
+        Why a warm-up: the first answers of freshly started processes come late (first
+        calls, caches, DDS buffers: measured here 2-3 ms for the first tens of samples),
+        and a rotor on magnetic bearings leaves its clearance within tens of ms without
+        current. The twin's input delay already holds the computation delay, so each
+        warm-up sample is exactly the sample a punctual realtime tick would step; only the
+        wall clock does not run yet."""
         if self.state == "waiting_for_discovery" and not discovered:
             return "wait"
         now = self.clock()
@@ -353,6 +367,10 @@ class ModelProtocol:
             self.state = "handshake"
             return "publish"
         if self.answered:
+            if self.warmed < self.warmup:
+                self.warmed += 1
+                self.state = "warm_up"
+                return "warm"
             self.state = "running"
             return "start"
         if now - self.t_republish >= self.republish_period:
@@ -360,6 +378,13 @@ class ModelProtocol:
             self.republished = True
             return "publish"
         return "wait"
+
+    def realtime_warm_take(self) -> np.ndarray:
+        """A warm-up step (``realtime_start`` said ``"warm"``): the answer to sample k,
+        then on to sample k + 1, still warming up."""
+        u = self.realtime_take()
+        self.state = "warm_up"
+        return u
 
     def realtime_sent(self) -> None:
         """Realtime: sample k has been published."""
@@ -416,6 +441,11 @@ class ModelProtocol:
             since = now - self.t_out
             return (ERROR if since > self.timeout else WARN), \
                 f"handshake: {at} out for {since:.1f} s, waiting for its answer; {counts}"
+        if self.state == "warm_up":
+            since = now - self.t_out
+            return (ERROR if since > self.timeout else WARN), (
+                f"warm-up: {self.warmed} of {self.warmup} samples stepped one by one before "
+                f"the realtime clock starts, {at} out for {since:.1f} s; {counts}")
         if self.state == "done":
             level = WARN if self.unanswered_steps or self.rejected_total else OK
             return level, f"done: {self.steps} steps; {counts}"
@@ -438,7 +468,7 @@ class ModelProtocol:
                 "unanswered_steps": self.unanswered_steps, "sample": self.k,
                 "steps": self.steps, "fault": self.fault_text,
                 "stale": self.state == "waiting_for_currents" or self.stale,
-                "skipped": self.skipped,
+                "skipped": self.skipped, "warmup_samples": self.warmed,
                 "on_missing_current": self.policy, "recorders": self.n_recorders,
                 "recorder_lag": self.recorder_lag(self.k)[1]}
 

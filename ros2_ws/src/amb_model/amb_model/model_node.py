@@ -47,9 +47,15 @@ from .node_main import run_node
 from .node_parameters import Limit, declare, refusal
 from .plausibility import log_plausibility
 from .realtime import DeadlineLoop, computation_delay, percentiles_us, realtime_budget, step_times
+from .subscription_wait import SubscriptionWait
 from .twin import ACTUATOR_LAWS, Twin
 
 MODES = ("lockstep", "realtime")
+SERVICE_PERIOD = 0.02  # s between executor spins of the realtime loop
+# s between executor spins while lockstep waits for an answer (services, parameters, speed
+# commands; the answers and the recorder acks have wait sets of their own): a spin_once
+# costs 0.4-1 ms here
+LOCKSTEP_SERVICE_PERIOD = 0.02
 OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs levels, sent as bytes([level])
 
 # name: (default, description)
@@ -76,6 +82,8 @@ PARAMETERS = {
     "min_subscribers": (1, "lockstep starts once /amb/sensors has this many subscribers"),
     "max_steps": (0, "stop stepping after this many samples (0 = run on)"),
     "status_period": (0.1, "wall period of /diagnostics and /amb/speed [s]"),
+    "realtime_warmup": (0.5, "realtime: rotor time [s] stepped one answered sample at a time "
+                        "before the deadlines start"),
 }
 LIVE = {"speed"}  # changed without rebuilding the twin
 
@@ -103,7 +111,13 @@ LIMITS = {
     "min_subscribers": Limit(0, 100, integer=True),
     "max_steps": Limit(0, 10**12, integer=True),
     "status_period": Limit(0.01, 60.0),
+    "realtime_warmup": Limit(0.0, 60.0),
 }
+
+
+def _us(value: float | None) -> str:
+    """A duration [µs] for a log line, or "not measured"."""
+    return "not measured" if value is None else f"{value:.0f} us"
 
 
 def _stamp(ns: int, out: Time) -> Time:
@@ -210,8 +224,13 @@ class ModelNode(Node):
                    if self.p.get("mode") == "realtime" else qos)
         self._currents_sub = self.create_subscription(JointState, "/amb/currents",
                                                       self._on_currents, answers)
-        self.create_subscription(Header, "/amb/recorder_ack", self._on_ack,
-                                 QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        # the realtime loop waits for answers on their own wait set, not in the executor
+        self._answers = SubscriptionWait(self._currents_sub, self.context)
+        self._next_service = 0.0
+        acks = self.create_subscription(
+            Header, "/amb/recorder_ack", self._on_ack,
+            QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+        self._acks = SubscriptionWait(acks, self.context)  # polled by the lockstep loop
         self.create_subscription(Float64, "/amb/speed_command", self._on_speed_command, 10)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self._loop: DeadlineLoop | None = None
@@ -256,13 +275,15 @@ class ModelNode(Node):
             current_timeout=float(p["current_timeout"]), recorders=p["recorders"],
             recorder_window=p["recorder_window"],
             republish_period=min(0.1, float(p["current_timeout"])), max_steps=p["max_steps"],
+            warmup=round(float(p["realtime_warmup"]) / twin.dt) if p["mode"] == "realtime"
+            else 0,
             first_sample=self._next_sample)
         self._t_status = time.monotonic()
         self._steps_at_status = 0
         self._fault_logged = False
         self._loop = None
         if p["mode"] == "realtime":
-            self._loop = DeadlineLoop(twin.dt, self._realtime_tick, self._spin)
+            self._loop = self._deadline_loop(twin.dt)
             self._step_ns = step_times(twin)
         delay = (f"delay {p['input_delay_steps']} + 1 computation (realtime)"
                  if p["mode"] == "realtime" else f"delay {p['input_delay_steps']}")
@@ -273,7 +294,7 @@ class ModelNode(Node):
         if p["mode"] == "realtime":
             b = realtime_budget(twin.dt, self._step_ns, [])
             self.get_logger().info(
-                f"realtime: a step takes {b.get('step_p99_us', 0.0):.0f} us (p99) of the "
+                f"realtime: a step takes {_us(b.get('step_p99_us'))} (p99) of the "
                 f"{twin.dt * 1e6:.0f} us period; the round trip is measured once the "
                 "controller answers")
         try:
@@ -338,7 +359,7 @@ class ModelNode(Node):
         self.proto.k += 1 if self.proto.out else 0  # a new state never reuses a stamp
         self.proto.reset_counts()
         if self._loop is not None:  # realtime: the deadlines start again at the handshake
-            self._loop = DeadlineLoop(self.twin.dt, self._realtime_tick, self._spin)
+            self._loop = self._deadline_loop(self.twin.dt)
         self._fault_logged = False
         response.success = True
         response.message = f"reset at sample {self.proto.k}" + (
@@ -382,30 +403,68 @@ class ModelNode(Node):
         return (self._pub.get_subscription_count() >= self.p["min_subscribers"]
                 and self._currents_sub.get_publisher_count() > 0)
 
-    def _spin(self, timeout: float) -> None:
-        self._executor.spin_once(timeout_sec=timeout)
+    def _deadline_loop(self, dt: float) -> DeadlineLoop:
+        """The realtime loop: between deadlines it sleeps on the answers' own wait set
+        (woken, and the answer taken, the moment it arrives) and polls it just before the
+        deadline; the executor is not on this path (:meth:`_service`)."""
+        return DeadlineLoop(dt, self._realtime_tick, self._poll_answers,
+                            sleep=self._wait_answers)
+
+    def _wait_answers(self, timeout: float) -> None:
+        for msg in self._answers.wait(timeout):
+            self._on_currents(msg)
+
+    def _poll_answers(self, _timeout: float) -> None:
+        for msg in self._answers.take_all():
+            self._on_currents(msg)
+
+    def _service(self) -> None:
+        """Realtime, right after a tick: /diagnostics when due, and one executor spin
+        (services, parameters, speed commands) every SERVICE_PERIOD; an executor spin
+        costs a few hundred µs here, so never inside the wait for an answer."""
+        self._maybe_status()
+        now = time.monotonic()
+        if now >= self._next_service:
+            self._executor.spin_once(timeout_sec=0.0)
+            self._next_service = now + SERVICE_PERIOD
 
     def run(self, executor) -> None:
         """The node's loop: lockstep as the protocol says, or the realtime deadline loop;
         /diagnostics at status_period in every state."""
         self._executor = executor
         while rclpy.ok():
-            self._maybe_status()
             proto = self.proto
             if proto is not None and self._loop is not None:
                 self._realtime_slice()
                 continue
+            self._maybe_status()
             if proto is None or self.p["mode"] != "lockstep":
                 executor.spin_once(timeout_sec=0.05)
                 continue
+            for msg in self._acks.take_all():  # a few µs: every pass of the loop
+                self._on_ack(msg)
             action, wait = proto.next_action(self._lockstep_ready())
             if action == "step":
                 self._step(proto.take())
             elif action in ("publish", "republish"):
                 if not self._publish_sample() and action == "publish":
                     proto.out = False
+            elif proto.started and proto.out and not proto.answered:
+                self._wait_for_answer(min(wait, float(self.p["status_period"])))
             else:
                 executor.spin_once(timeout_sec=min(wait, float(self.p["status_period"])))
+
+    def _wait_for_answer(self, timeout: float) -> None:
+        """Lockstep, sample k out: wait for its answer on the answers' own wait set, with
+        one executor spin (services, parameters, speed commands) every
+        LOCKSTEP_SERVICE_PERIOD."""
+        now = time.monotonic()
+        if now >= self._next_service:
+            self._executor.spin_once(timeout_sec=0.0)
+            self._next_service = now + LOCKSTEP_SERVICE_PERIOD
+            if self.proto.answered:
+                return
+        self._wait_answers(max(0.0, min(timeout, self._next_service - time.monotonic())))
 
     def _maybe_status(self) -> None:
         period = self.p["status_period"] if self.twin is not None else 0.5
@@ -421,18 +480,27 @@ class ModelNode(Node):
         deadline, tick at it); in fault / done, spin."""
         proto, loop = self.proto, self._loop
         if proto.state == "fault" or proto.done:
+            self._maybe_status()
             self._executor.spin_once(timeout_sec=0.05)
             return
         if not loop.started:
+            self._maybe_status()
             action = proto.realtime_start(self._lockstep_ready())
             if action == "start":
                 loop.start()
+                return
+            if action == "warm":
+                self._step(proto.realtime_warm_take())
+                if proto.state != "fault" and self._publish_sample():
+                    proto.realtime_sent()
+                self._wait_answers(0.005)
                 return
             if action == "publish":
                 self._publish_sample()
             self._executor.spin_once(timeout_sec=0.005)
             return
-        loop.run_once()
+        if loop.run_once() == "tick":
+            self._service()
 
     def _realtime_tick(self, n: int) -> None:
         """Tick over the sample out and ``n - 1`` caught-up ticks, then publish the newest
@@ -553,7 +621,7 @@ class ModelNode(Node):
         if v["round_trip_measured"] and not v["realtime_holds"]:
             level = max(level, WARN)
             rt += (f"; dt {self.twin.dt:g} s cannot be held here (step p99 "
-                   f"{v.get('step_p99_us', 0.0):.0f} us + round trip p99 "
+                   f"{_us(v.get('step_p99_us'))} + round trip p99 "
                    f"{v['round_trip_p99_us']:.0f} us; smallest dt that holds "
                    f"~{v['realtime_min_dt']:.2g} s)")
         if v["lost_ticks"]:
@@ -570,6 +638,8 @@ class ModelNode(Node):
         return json.dumps({k: v[k] for k in keys} | {"rejected_by_reason": self.proto.rejected})
 
     def close(self) -> None:
+        self._answers.close()
+        self._acks.close()
         print(f"amb_model summary: {self.summary()}", flush=True)
 
 

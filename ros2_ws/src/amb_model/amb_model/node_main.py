@@ -2,8 +2,8 @@
 
 ``rclpy.init``, one executor (:func:`make_executor`: the single-threaded one unless
 AMB_EXECUTOR=events; the multi-threaded one stalls here), spin with ``spin_once`` (or
-the node's own ``run(executor)`` loop, as the lockstep model has), then a clean shutdown
-on Ctrl-C / SIGINT: ``close()`` if the node has one, ``destroy_node()``,
+the node's own ``run(executor)`` loop, as the model and the controller have), then a
+clean shutdown on Ctrl-C / SIGINT: ``close()`` if the node has one, ``destroy_node()``,
 ``rclpy.try_shutdown()``, exit status 0.
 
 Why SIGINT is tracked here: rclpy's signal handler shuts the context down
@@ -13,6 +13,9 @@ main thread is. Landing inside a pybind11 call, it surfaces as another exception
 be True, and the node exited 1. The handler installed here before ``rclpy.init`` (rclpy
 chains to it) records the signal, so any exception after it is part of the stop; a second
 SIGINT during the shutdown is absorbed instead of interrupting the clean-up.
+
+BLAS runs on one thread in every node (:func:`amb_model.blas_threads.limit_blas_threads`)
+unless ``OPENBLAS_NUM_THREADS`` is set.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from .blas_threads import limit_blas_threads
 from .dds_loopback import use_loopback
 
 _stopping = threading.Event()
@@ -87,6 +91,8 @@ def _run_node(factory: Callable[[], Node], args: list[str] | None) -> None:
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     use_loopback()  # the loopback Fast DDS profile unless the user chose one
     signal.signal(signal.SIGINT, _on_sigint)  # before rclpy.init: rclpy chains to it
+    if "OPENBLAS_NUM_THREADS" not in os.environ:  # the user's explicit choice stands
+        limit_blas_threads(1)
     node = None
     try:
         rclpy.init(args=args)

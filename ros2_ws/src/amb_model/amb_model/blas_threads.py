@@ -1,0 +1,65 @@
+"""One BLAS thread in the node processes, whatever the environment says.
+
+The twin's matrices are small (tens of states) and its two node processes share the
+machine's cores with DDS threads: a threaded OpenBLAS there only adds contention. Measured
+on the 2-core host, the realtime model's start-up step time (p99) was 4549 µs with
+OpenBLAS's default thread count against 151-382 µs with ``OPENBLAS_NUM_THREADS=1``. The
+Makefile sets that variable, but a node started by ``ros2 run`` or a launch file does not
+get it, and it must be set before numpy loads to take effect. :func:`limit_blas_threads`
+applies the limit at run time instead, through the ``*_set_num_threads`` entry points of
+the OpenBLAS copies that numpy and scipy bundle (their wheels ship one each).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.util
+from pathlib import Path
+
+__all__ = ["limit_blas_threads"]
+
+# the symbols of scipy-openblas (numpy's build is the 64-bit-integer one)
+_SETTERS = ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads",
+            "openblas_set_num_threads")
+_GETTERS = ("scipy_openblas_get_num_threads64_", "scipy_openblas_get_num_threads",
+            "openblas_get_num_threads")
+
+
+def _bundled_openblas() -> list[Path]:
+    """The OpenBLAS libraries in the numpy and scipy wheels' ``<pkg>.libs`` folders."""
+    out = []
+    for pkg in ("numpy", "scipy"):
+        spec = importlib.util.find_spec(pkg)
+        if spec is None or spec.origin is None:
+            continue
+        libs = Path(spec.origin).parent.parent / f"{pkg}.libs"
+        out += sorted(libs.glob("lib*openblas*.so*"))
+    return out
+
+
+def _entry(lib: ctypes.CDLL, names: tuple[str, ...]):
+    for name in names:
+        fn = getattr(lib, name, None)
+        if fn is not None:
+            return fn
+    return None
+
+
+def limit_blas_threads(n: int = 1) -> dict[str, int]:
+    """Set every bundled OpenBLAS to ``n`` threads; returns ``{library file: threads now}``
+    (empty when numpy and scipy use another BLAS, which is then left alone)."""
+    import numpy  # noqa: F401 - load the libraries first: the same handles are then used
+    import scipy.linalg  # noqa: F401
+
+    out = {}
+    for path in _bundled_openblas():
+        try:
+            lib = ctypes.CDLL(str(path))
+        except OSError:
+            continue
+        setter, getter = _entry(lib, _SETTERS), _entry(lib, _GETTERS)
+        if setter is None:
+            continue
+        setter(ctypes.c_int(n))
+        out[path.name] = int(getter()) if getter is not None else n
+    return out

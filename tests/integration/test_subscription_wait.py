@@ -1,0 +1,68 @@
+"""The twin's hot path without an executor (amb_model.subscription_wait), and the one
+BLAS thread of the node processes (amb_model.blas_threads)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+import ros_harness as rh  # noqa: E402  (the loopback profile into this process's env)
+
+from amb_model.subscription_wait import SubscriptionWait  # noqa: E402
+
+
+@pytest.fixture
+def node():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=rh.new_domain_id())
+    n = rclpy.create_node("wait_test", context=ctx)
+    yield n
+    n.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+
+
+def test_wait_takes_every_message_in_order_and_sleeps_only_while_none_is_in(node):
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    pub = node.create_publisher(JointState, "/wait_test", qos)
+    by_executor = []
+    sub = node.create_subscription(JointState, "/wait_test", by_executor.append, qos)
+    fast = SubscriptionWait(sub, node.context)
+    deadline = time.monotonic() + 30
+    while pub.get_subscription_count() < 1:
+        assert time.monotonic() < deadline, "no discovery"
+        time.sleep(0.01)
+    t = time.monotonic()
+    assert fast.wait(0.2) == []  # nothing sent: it sleeps the whole timeout
+    assert 0.15 < time.monotonic() - t < 2.0
+    assert fast.take_all() == [] and fast.wait(0.0) == []
+    for k in range(5):
+        pub.publish(JointState(position=[float(k)]))
+    got = []
+    while len(got) < 5:
+        assert time.monotonic() < deadline, f"only {got} arrived"
+        got += [m.position[0] for m in fast.wait(1.0)]
+    assert got == [0.0, 1.0, 2.0, 3.0, 4.0]  # all of them, oldest first, none twice
+    assert by_executor == []  # taken past the executor: its callback never ran
+    fast.close()
+
+
+def test_node_processes_run_blas_on_one_thread():
+    """limit_blas_threads sets both bundled OpenBLAS copies (numpy's and scipy's) at run
+    time: to 2, read back 2, then to 1, read back 1 (in a fresh interpreter without
+    OPENBLAS_NUM_THREADS, as a node started by ros2 run has)."""
+    code = ("from amb_model.blas_threads import limit_blas_threads as f; "
+            "a = f(2); b = f(1); print(sorted(a.values()), sorted(b.values()), len(a))")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=120, check=True).stdout.split("]")
+    assert out[0].strip(" [") == "2, 2" and out[1].strip(" [") == "1, 1", out
