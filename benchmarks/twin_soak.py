@@ -4,8 +4,9 @@
 (default 1 minute, ``examples/rig_1khz_sprung.yaml`` at its ``twin.dt``, 1 ms: a loop that
 stays damped with up to 20 samples of delay, so that on a host whose round trip exceeds
 the period the soak still measures the twin software rather than a rotor that ran away;
-a machine without ``twin.dt`` runs at the sample period the run planning picks). Before starting it checks that the sampled
-loop of the machine's own controller is stable at that dt. It then runs the model node in
+a machine without ``twin.dt`` runs at the sample period the run planning picks). Before
+starting it checks that the sampled loop of the machine's own controller is stable at that
+dt. It then runs the model node in
 realtime mode and the controller node (own ROS domain, loopback), samples the resident
 memory (VmRSS, /proc/<pid>/status) of both every few seconds and the model's
 /diagnostics, and prints a table and the RSS growth of each process after the warm-up,

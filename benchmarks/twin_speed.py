@@ -109,6 +109,8 @@ def ping_pong(env: dict, tmp: Path, probe, n: int, executor: str) -> float:
                 else:
                     got += [m.header.stamp.nanosec for m in fast.wait(1.0)]
         rate = (n - 199) / (time.perf_counter() - t_start)
+        if fast is not None:
+            fast.close()
         probe.node.destroy_subscription(sub)
         probe.node.destroy_publisher(pub)
         return rate

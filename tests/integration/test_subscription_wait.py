@@ -51,7 +51,23 @@ def test_wait_takes_every_message_in_order_and_sleeps_only_while_none_is_in(node
         assert time.monotonic() < deadline, f"only {got} arrived"
         got += [m.position[0] for m in fast.wait(1.0)]
     assert got == [0.0, 1.0, 2.0, 3.0, 4.0]  # all of them, oldest first, none twice
-    assert by_executor == []  # taken past the executor: its callback never ran
+    # mixed, as the nodes run: the executor, spun now and then, takes one message through
+    # the callback, the wait set the others; each message once, in order
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    order = []
+    for k in range(5, 11):
+        pub.publish(JointState(position=[float(k)]))
+    while len(order) < 6:
+        assert time.monotonic() < deadline, f"only {order} arrived"
+        n0 = len(by_executor)
+        executor.spin_once(timeout_sec=1.0)
+        order += [m.position[0] for m in by_executor[n0:]]
+        order += [m.position[0] for m in fast.wait(0.0)]
+    assert order == [5.0, 6.0, 7.0, 8.0, 9.0, 10.0] and len(by_executor) >= 1
+    executor.shutdown()
     fast.close()
 
 

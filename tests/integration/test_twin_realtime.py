@@ -63,7 +63,7 @@ def test_realtime_keeps_time_counts_every_overrun_and_catches_a_stall_up(tmp_pat
     assert int(ctrl["gaps"]) >= 250 and ctrl["dt_mismatch"] == "0", ctrl
     # it learnt the mode from the model's /diagnostics, with no new subscription (whose
     # discovery once cost the first samples their answers)
-    assert ctrl["newest_only"] == "True" and int(ctrl["superseded"]) >= 0, ctrl
+    assert ctrl["newest_only"] == "True", ctrl
     print(f"outcome: {summary['steps']} steps, {last['overruns']} overruns, "
           f"{summary['skipped']} samples skipped ({ctrl['gaps']} gaps at the controller), "
           f"drift {last['drift_ticks']} ticks, tick lateness p99 {last.get('lateness_p99_us')} us,"

@@ -192,14 +192,23 @@ def test_realtime_holds_counts_late_and_missing_and_never_waits():
     assert p.on_currents(0, [], [2, 2, 2, 2]) == "late"
     np.testing.assert_array_equal(p.realtime_take(), [1, 1, 1, 1])  # zero-order hold
     assert p.late == 1 and p.missing == 1 and p.unanswered_steps == 0
-    assert p.round_trips == [pytest.approx(0.15)]  # the handshake answer, 0.15 s after sample 0
+    # the handshake's answer came 0.15 s after sample 0: not a round trip of the loop
+    assert p.round_trips == []
+    p.realtime_sent()
+    clock.t += 4e-4
+    assert p.on_currents(p.stamp, [], [5, 5, 5, 5]) == "accepted"  # in time: counted
+    assert p.round_trips == [pytest.approx(4e-4)]
+    np.testing.assert_array_equal(p.realtime_take(), [5, 5, 5, 5])
+    p.realtime_sent()
+    clock.t += 0.1
+    np.testing.assert_array_equal(p.realtime_take(), [5, 5, 5, 5])  # within the timeout: hold
     p.realtime_sent()
     clock.t += 0.3
     np.testing.assert_array_equal(p.realtime_take(), [0, 0, 0, 0])  # wait acts as zero
-    assert p.missing == 2 and p.unanswered_steps == 1 and p.state == "waiting_for_currents"
+    assert p.missing == 3 and p.unanswered_steps == 1 and p.state == "waiting_for_currents"
     # a tick caught up after an overrun (no sample out) holds and counts skipped
     np.testing.assert_array_equal(p.realtime_take(), [0, 0, 0, 0])
-    assert p.skipped == 1 and p.missing == 2 and p.k == 4
+    assert p.skipped == 1 and p.missing == 3 and p.k == 6
     h, clock = proto(mode="realtime", on_missing_current="hold")
     assert h.realtime_start(True) == "publish"
     h.on_currents(0, [], [3, 3, 3, 3])

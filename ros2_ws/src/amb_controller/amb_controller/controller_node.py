@@ -256,9 +256,10 @@ class ControllerNode(Node):
         """The node's loop. While samples flow they are waited for on their own wait set
         (:class:`SubscriptionWait`: a few µs per poll against a few hundred for an
         executor's ``spin_once`` here) and answered at once; the executor (status timer,
-        watchdog, services, parameters, /diagnostics) is spun once every
-        ``SERVICE_PERIOD`` between them. With no sample for ``IDLE_AFTER``, the loop
-        leaves the waiting to the executor, which wakes on a sample too."""
+        watchdog, services, parameters) is spun once every ``SERVICE_PERIOD``, right after
+        an answer (or after ``SERVICE_PERIOD`` without one). With no sample for
+        ``IDLE_AFTER``, the loop leaves the waiting to the executor, which wakes on a sample
+        too."""
         next_service = 0.0
         while rclpy.ok():
             now = time.monotonic()
@@ -267,14 +268,17 @@ class ControllerNode(Node):
                 executor.spin_once(timeout_sec=IDLE_AFTER)
                 next_service = time.monotonic() + SERVICE_PERIOD
                 continue
-            if now >= next_service:
-                executor.spin_once(timeout_sec=0.0)
-                next_service = now + SERVICE_PERIOD
-            msgs = self._fast.wait(max(0.0, next_service - time.monotonic()))
+            msgs = self._fast.wait(SERVICE_PERIOD)
             if msgs:
                 self._take(msgs)
             for arr in self._diags.take_all():  # the model's mode and dt, a few µs
                 self._on_diagnostics(arr)
+            # right after an answer (the most time before the next sample), or when a
+            # period passed without one
+            now = time.monotonic()
+            if now >= next_service:
+                executor.spin_once(timeout_sec=0.0)
+                next_service = now + SERVICE_PERIOD
 
     def close(self) -> None:
         self._fast.close()

@@ -48,14 +48,17 @@ def _entry(lib: ctypes.CDLL, names: tuple[str, ...]):
 def limit_blas_threads(n: int = 1) -> dict[str, int]:
     """Set every bundled OpenBLAS to ``n`` threads; returns ``{library file: threads now}``
     (empty when numpy and scipy use another BLAS, which is then left alone)."""
-    import numpy  # noqa: F401 - load the libraries first: the same handles are then used
-    import scipy.linalg  # noqa: F401
+    try:  # load the libraries first: the same handles are then used
+        import numpy  # noqa: F401
+        import scipy.linalg  # noqa: F401
+    except ImportError:
+        return {}
 
     out = {}
     for path in _bundled_openblas():
         try:
             lib = ctypes.CDLL(str(path))
-        except OSError:
+        except OSError:  # not loadable here: left as it is
             continue
         setter, getter = _entry(lib, _SETTERS), _entry(lib, _GETTERS)
         if setter is None:

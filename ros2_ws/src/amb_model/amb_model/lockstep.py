@@ -349,7 +349,8 @@ class ModelProtocol:
         one, each with its answer: ``"wait"`` (spin: not discovered yet, or sample k out
         and not answered), ``"publish"`` (publish sample k: the first time, and again
         every ``republish_period``), ``"warm"`` (its answer is in and the warm-up is not
-        over: step with :meth:`realtime_take`, then publish the next sample), ``"start"``
+        over: step with :meth:`realtime_warm_take`, then publish the next sample),
+        ``"start"``
         (its answer is in: anchor the deadlines now; the first tick steps with that
         answer).
 
@@ -372,6 +373,7 @@ class ModelProtocol:
                 self.state = "warm_up"
                 return "warm"
             self.state = "running"
+            self.round_trips.clear()  # the warm-up's are not the realtime loop's
             return "start"
         if now - self.t_republish >= self.republish_period:
             self.t_republish = now

@@ -419,10 +419,15 @@ class ModelNode(Node):
             self._on_currents(msg)
 
     def _service(self) -> None:
-        """Realtime, right after a tick: /diagnostics when due, and one executor spin
-        (services, parameters, speed commands) every SERVICE_PERIOD; an executor spin
-        costs a few hundred µs here, so never inside the wait for an answer."""
+        """Realtime, right after a tick (the most time before the next deadline):
+        /diagnostics when due, and one executor spin (services, parameters, speed
+        commands) every SERVICE_PERIOD. A spin costs 0.4-1 ms here: at a dt below that, a
+        tick with a spin misses its next deadline (an overrun, counted)."""
         self._maybe_status()
+        self._spin_now_and_then()
+
+    def _spin_now_and_then(self) -> None:
+        """One executor spin when SERVICE_PERIOD has passed since the last."""
         now = time.monotonic()
         if now >= self._next_service:
             self._executor.spin_once(timeout_sec=0.0)
@@ -475,9 +480,10 @@ class ModelNode(Node):
 
     def _realtime_slice(self) -> None:
         """One slice of the realtime loop: the handshake (publish the first sample until
-        it is answered, :meth:`ModelProtocol.realtime_start`), then the
-        :class:`DeadlineLoop` anchored at the answer (spin until just before each
-        deadline, tick at it); in fault / done, spin."""
+        it is answered, :meth:`ModelProtocol.realtime_start`) and the warm-up (samples
+        stepped one by one as their answers come), then the :class:`DeadlineLoop` anchored
+        at the last answer (wait on the answers until just before each deadline, tick at
+        it); in fault / done, spin."""
         proto, loop = self.proto, self._loop
         if proto.state == "fault" or proto.done:
             self._maybe_status()
@@ -493,11 +499,10 @@ class ModelNode(Node):
                 self._step(proto.realtime_warm_take())
                 if proto.state != "fault" and self._publish_sample():
                     proto.realtime_sent()
-                self._wait_answers(0.005)
-                return
-            if action == "publish":
+            elif action == "publish":
                 self._publish_sample()
-            self._executor.spin_once(timeout_sec=0.005)
+            self._spin_now_and_then()  # services and parameters during a long warm-up too
+            self._wait_answers(0.005)
             return
         if loop.run_once() == "tick":
             self._service()
@@ -600,7 +605,7 @@ class ModelNode(Node):
         st = loop.stats
         late = percentiles_us(st.take_lateness())
         proto = self.proto
-        ticks = max(proto.steps - proto.skipped, 1)
+        ticks = max(proto.steps - proto.skipped - proto.warmed, 1)  # realtime ticks only
         budget = realtime_budget(self.twin.dt, self._step_ns[-2000:],
                                  proto.round_trips[-2000:])
         # no tick in the period (a fault, the end): no lateness keys rather than made-up 0s

@@ -15,7 +15,7 @@ chains to it) records the signal, so any exception after it is part of the stop;
 SIGINT during the shutdown is absorbed instead of interrupting the clean-up.
 
 BLAS runs on one thread in every node (:func:`amb_model.blas_threads.limit_blas_threads`)
-unless ``OPENBLAS_NUM_THREADS`` is set.
+unless ``OPENBLAS_NUM_THREADS``, ``GOTO_NUM_THREADS`` or ``OMP_NUM_THREADS`` is set.
 """
 
 from __future__ import annotations
@@ -34,6 +34,8 @@ from .blas_threads import limit_blas_threads
 from .dds_loopback import use_loopback
 
 _stopping = threading.Event()
+# what OpenBLAS reads for its thread count, in its order
+BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
 
 
 def stopping() -> bool:
@@ -54,9 +56,10 @@ EXECUTORS = ("single", "events")
 def make_executor(kind: str | None = None, context=None):
     """The executor every node spins with: ``single`` (rclpy's SingleThreadedExecutor, the
     default) or ``events`` (rclpy.experimental.EventsExecutor), from ``kind`` or the
-    environment variable ``AMB_EXECUTOR``. Measured here (benchmarks/twin_speed.py): the
-    events executor about doubles the lockstep rate, but one CI run saw a controller on it
-    miss its watchdog during a 1 s model stall, so it is not the default yet. Only
+    environment variable ``AMB_EXECUTOR``. The control path does not go through it (the
+    model and the controller wait on :mod:`amb_model.subscription_wait`); a ``spin_once``
+    of the events executor is cheaper (benchmarks/twin_speed.py), but one CI run saw a
+    controller on it miss its watchdog during a 1 s model stall, so it is not the default. Only
     ``spin_once`` is ever used: the events executor's ``spin()`` ignores SIGINT and does
     not return after a callback raised, while from ``spin_once`` a callback's exception
     surfaces (tests/unit/test_node_main.py)."""
@@ -91,7 +94,7 @@ def _run_node(factory: Callable[[], Node], args: list[str] | None) -> None:
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     use_loopback()  # the loopback Fast DDS profile unless the user chose one
     signal.signal(signal.SIGINT, _on_sigint)  # before rclpy.init: rclpy chains to it
-    if "OPENBLAS_NUM_THREADS" not in os.environ:  # the user's explicit choice stands
+    if not any(v in os.environ for v in BLAS_THREAD_VARIABLES):  # a user's choice stands
         limit_blas_threads(1)
     node = None
     try:

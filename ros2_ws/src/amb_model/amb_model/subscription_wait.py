@@ -10,7 +10,8 @@ SIGINT guard condition), with its messages taken directly, costs a few µs to po
 
 :class:`SubscriptionWait` is that wait. The subscription stays an ordinary one of its node,
 so the node's executor, spun now and then for services and parameters, may take a message
-from it too: both hand it to the same callback, on the same thread.
+from it too: the node handles a message the same way whichever took it, on the one thread
+(each message is taken once, by one of them).
 """
 
 from __future__ import annotations
