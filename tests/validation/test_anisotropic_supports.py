@@ -486,7 +486,10 @@ def test_the_sensitivity_of_each_axis_with_an_anisotropic_seal_matches_the_real_
         for axis in ("x", "y"):
             out, inject = INJECTIONS[k]
             k += 1
-            ref = np.array([1.0 + out @ la.solve(2j * np.pi * v * eye - A, inject) for v in f])
+            with warnings.catch_warnings():  # the unbalanced real matrix: rcond ~1e-18
+                warnings.simplefilter("ignore", la.LinAlgWarning)
+                ref = np.array([1.0 + out @ la.solve(2j * np.pi * v * eye - A, inject)
+                                for v in f])
             got = aa.sensitivity(m, b.name, f, speed=speed, axis=axis).S
             assert np.max(np.abs(got - ref)) < 1e-8 * np.max(np.abs(ref)), (b.name, axis)
             peaks.append(np.abs(ref))
