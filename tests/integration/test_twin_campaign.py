@@ -76,7 +76,8 @@ def test_model_sigkill_and_restart_while_the_controller_runs(tmp_path):
         b.wait(lambda: any(s["level"] == cb.ERROR and "watchdog" in s["message"]
                            for s in b.statuses(cb.CTRL, n0)), 30, "the controller's watchdog")
         s0 = len(b.sensors)
-        m2 = b.model(name="model2")
+        # the probe too must be matched before sample 0, or the recording may start later
+        m2 = b.model(name="model2", min_subscribers=2)
         n1 = len(b.diags)
         b.wait(lambda: (b.latest(cb.TWIN, n1) or {}).get("state") == "running"
                and b.steps() >= 300, what="300 steps of the second model")

@@ -242,6 +242,20 @@ def test_realtime_warm_up_steps_each_answered_sample_before_the_clock_starts():
     assert level == 2 and "sample 3 (t = 0.0003 s) out for 0.3 s" in text
     assert p.on_currents(p.stamp, [], [9, 9, 9, 9]) == "accepted"
     assert p.realtime_start(True) == "start" and p.state == "running"
+    # a controller that goes silent during the warm-up: after current_timeout the clock
+    # starts without it, and the ticks count the answers missing, then unanswered
+    q, clock = proto(mode="realtime", warmup=100, current_timeout=0.2)
+    assert q.realtime_start(True) == "publish"
+    q.on_currents(0, [], [1, 1, 1, 1])
+    assert q.realtime_start(True) == "warm"
+    q.realtime_warm_take()
+    q.realtime_sent()
+    clock.t += 0.1
+    assert q.realtime_start(True) == "wait" and q.state == "warm_up"  # not yet
+    clock.t += 0.15
+    assert q.realtime_start(True) == "start" and q.state == "running"
+    np.testing.assert_array_equal(q.realtime_take(), [0, 0, 0, 0])
+    assert q.missing == 1 and q.unanswered_steps == 1 and q.state == "waiting_for_currents"
     with pytest.raises(ValueError, match="warmup"):
         proto(mode="realtime", warmup=-1)
 

@@ -359,7 +359,8 @@ class ModelProtocol:
         and a rotor on magnetic bearings leaves its clearance within tens of ms without
         current. The twin's input delay already holds the computation delay, so each
         warm-up sample is exactly the sample a punctual realtime tick would step; only the
-        wall clock does not run yet."""
+        wall clock does not run yet. A controller silent for ``current_timeout`` during
+        the warm-up ends it: ``"start"``, and the ticks count what is missing."""
         if self.state == "waiting_for_discovery" and not discovered:
             return "wait"
         now = self.clock()
@@ -367,6 +368,12 @@ class ModelProtocol:
             self._sent(now)
             self.state = "handshake"
             return "publish"
+        if not self.answered and self.state == "warm_up" and now - self.t_out > self.timeout:
+            # the controller went silent during the warm-up: the clock starts without it
+            # (the ticks then count it missing and unanswered, as a realtime loop must)
+            self.state = "running"
+            self.round_trips.clear()
+            return "start"
         if self.answered:
             if self.warmed < self.warmup:
                 self.warmed += 1

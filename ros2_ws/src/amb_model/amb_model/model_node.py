@@ -446,30 +446,34 @@ class ModelNode(Node):
             if proto is None or self.p["mode"] != "lockstep":
                 executor.spin_once(timeout_sec=0.05)
                 continue
-            for msg in self._acks.take_all():  # a few µs: every pass of the loop
-                self._on_ack(msg)
-            action, wait = proto.next_action(self._lockstep_ready())
-            if action == "step":
-                self._step(proto.take())
-            elif action in ("publish", "republish"):
-                if not self._publish_sample() and action == "publish":
-                    proto.out = False
-            elif proto.started and proto.out and not proto.answered:
-                self._wait_for_answer(min(wait, float(self.p["status_period"])))
-            else:
-                executor.spin_once(timeout_sec=min(wait, float(self.p["status_period"])))
+            self._lockstep_pass(executor, proto)
 
-    def _wait_for_answer(self, timeout: float) -> None:
-        """Lockstep, sample k out: wait for its answer on the answers' own wait set, with
-        one executor spin (services, parameters, speed commands) every
-        LOCKSTEP_SERVICE_PERIOD."""
+    def _lockstep_pass(self, executor, proto: ModelProtocol) -> None:
+        """One pass of the lockstep loop. Whatever the protocol does next, the answers and
+        the recorder acks that have arrived are taken first (a few µs: a model stepping
+        without waiting, ``on_missing_current`` zero or hold with a silent controller,
+        still hears a controller that comes back), and the executor (services,
+        parameters, speed commands) is spun every LOCKSTEP_SERVICE_PERIOD; then publish,
+        step, or wait for the answer on its own wait set."""
+        for msg in self._acks.take_all():
+            self._on_ack(msg)
+        for msg in self._answers.take_all():
+            self._on_currents(msg)
         now = time.monotonic()
         if now >= self._next_service:
-            self._executor.spin_once(timeout_sec=0.0)
+            executor.spin_once(timeout_sec=0.0)
             self._next_service = now + LOCKSTEP_SERVICE_PERIOD
-            if self.proto.answered:
-                return
-        self._wait_answers(max(0.0, min(timeout, self._next_service - time.monotonic())))
+        action, wait = proto.next_action(self._lockstep_ready())
+        if action == "step":
+            self._step(proto.take())
+        elif action in ("publish", "republish"):
+            if not self._publish_sample() and action == "publish":
+                proto.out = False
+        elif proto.started and proto.out and not proto.answered:
+            self._wait_answers(max(0.0, min(wait, float(self.p["status_period"]),
+                                            self._next_service - time.monotonic())))
+        else:
+            executor.spin_once(timeout_sec=min(wait, float(self.p["status_period"])))
 
     def _maybe_status(self) -> None:
         period = self.p["status_period"] if self.twin is not None else 0.5
