@@ -66,9 +66,23 @@ def test_with_on_missing_current_zero_a_controller_crash_drops_the_rotor_counted
         assert bearing["level"] == ERROR and int(bearing["touchdown_samples"]) > 0
         assert model.alive()
 
-        ctrl2 = rh.NodeProcess("amb_controller.controller_node", ctrl_params, tmp_path, env,
+        # the new controller starts disabled (answering zero current) until the probe has
+        # heard it say where the rotor is: started enabled, it can lift the rotor before
+        # the probe has matched its /diagnostics writer, and that status is never recorded
+        ctrl2 = rh.NodeProcess("amb_controller.controller_node",
+                               {**ctrl_params, "enabled": False}, tmp_path, env,
                                name="controller2")
         n_restart = len(diags)
+
+        def down_and_said_so():
+            return any(c["level"] == ERROR and "beyond its clearance" in c["message"]
+                       for c in (d["amb_controller"] for d in diags[n_restart:]
+                                 if "amb_controller" in d))
+
+        probe.spin_until(down_and_said_so, 60, "the new controller's ERROR: the rotor is "
+                         "down", watch=(model, ctrl2))
+        reply = probe.call(SetBool, "/amb_controller/enable", SetBool.Request(data=True))
+        assert reply.success and reply.message == "levitating", reply
 
         def relevitated():
             new = [d for d in diags[n_restart:] if "amb_model: bearing A" in d]
@@ -83,10 +97,6 @@ def test_with_on_missing_current_zero_a_controller_crash_drops_the_rotor_counted
         # the new controller first works through the samples queued while it started (a
         # loaded host takes minutes): the wait is long, the outcome asserted exactly
         probe.spin_until(relevitated, 240, "re-levitation", watch=(model, ctrl2))
-        # the new controller found the rotor on its auxiliary bearings: never OK there
-        lifting = [d["amb_controller"] for d in diags[n_restart:] if "amb_controller" in d]
-        assert any(c["level"] == ERROR and "beyond its clearance" in c["message"]
-                   for c in lifting), [c["message"] for c in lifting][:5]
         last = _latest(diags, "amb_model: bearing A")
         print(f"outcome: after restart bearing A {last['message']}; twin "
               f"{_latest(diags, TWIN)['message']}")
