@@ -180,7 +180,9 @@ def test_prompt_answers_give_the_offline_loop_with_one_sample_of_delay_bit_for_b
     assert [k for k, _ in published] == list(range(len(published)))
     np.testing.assert_array_equal(np.array([y for _, y in published]), ref.positions)
     assert proto.missing == proto.late == proto.skipped == 0
-    assert loop.stats.overruns == 0 and len(proto.round_trips) == len(published) - 1
+    # every sample out was answered; the handshake's answer (sample 0) is not a round trip
+    # of the realtime loop, and the last sample's answer is not in yet
+    assert loop.stats.overruns == 0 and len(proto.round_trips) == len(published) - 2
 
 
 def test_the_held_current_is_the_newest_answer_in_before_its_deadline():
