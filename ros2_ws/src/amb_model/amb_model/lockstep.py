@@ -350,9 +350,8 @@ class ModelProtocol:
         and not answered), ``"publish"`` (publish sample k: the first time, and again
         every ``republish_period``), ``"warm"`` (its answer is in and the warm-up is not
         over: step with :meth:`realtime_warm_take`, then publish the next sample),
-        ``"start"``
-        (its answer is in: anchor the deadlines now; the first tick steps with that
-        answer).
+        ``"start"`` (its answer is in: anchor the deadlines now; the first tick steps with
+        that answer).
 
         Why a warm-up: the first answers of freshly started processes come late (first
         calls, caches, DDS buffers: measured here 2-3 ms for the first tens of samples),

@@ -51,11 +51,9 @@ from .subscription_wait import SubscriptionWait
 from .twin import ACTUATOR_LAWS, Twin
 
 MODES = ("lockstep", "realtime")
-SERVICE_PERIOD = 0.02  # s between executor spins of the realtime loop
-# s between executor spins while lockstep waits for an answer (services, parameters, speed
-# commands; the answers and the recorder acks have wait sets of their own): a spin_once
-# costs 0.4-1 ms here
-LOCKSTEP_SERVICE_PERIOD = 0.02
+# s between executor spins (services, parameters, speed commands; the answers and the
+# recorder acks have wait sets of their own), in both modes: a spin_once costs 0.4-1 ms here
+SERVICE_PERIOD = 0.02
 OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs levels, sent as bytes([level])
 
 # name: (default, description)
@@ -414,9 +412,9 @@ class ModelNode(Node):
         for msg in self._answers.wait(timeout):
             self._on_currents(msg)
 
-    def _poll_answers(self, _timeout: float) -> None:
-        for msg in self._answers.take_all():
-            self._on_currents(msg)
+    def _poll_answers(self, _timeout: float = 0.0) -> None:
+        """Take the answers that have arrived (the deadline loop's poll: no waiting)."""
+        self._wait_answers(0.0)
 
     def _service(self) -> None:
         """Realtime, right after a tick (the most time before the next deadline):
@@ -453,16 +451,12 @@ class ModelNode(Node):
         the recorder acks that have arrived are taken first (a few µs: a model stepping
         without waiting, ``on_missing_current`` zero or hold with a silent controller,
         still hears a controller that comes back), and the executor (services,
-        parameters, speed commands) is spun every LOCKSTEP_SERVICE_PERIOD; then publish,
+        parameters, speed commands) is spun every SERVICE_PERIOD; then publish,
         step, or wait for the answer on its own wait set."""
         for msg in self._acks.take_all():
             self._on_ack(msg)
-        for msg in self._answers.take_all():
-            self._on_currents(msg)
-        now = time.monotonic()
-        if now >= self._next_service:
-            executor.spin_once(timeout_sec=0.0)
-            self._next_service = now + LOCKSTEP_SERVICE_PERIOD
+        self._poll_answers()
+        self._spin_now_and_then()
         action, wait = proto.next_action(self._lockstep_ready())
         if action == "step":
             self._step(proto.take())
