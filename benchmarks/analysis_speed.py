@@ -41,7 +41,7 @@ for pkg in ("amb_model", "amb_controller", "amb_analysis"):
 
 import amb_analysis as aa  # noqa: E402
 from amb_analysis import response  # noqa: E402
-from amb_analysis.closed_loop import BearingLoop, close_loop  # noqa: E402
+from amb_analysis.closed_loop import close_loop, machine_loops  # noqa: E402
 from amb_analysis.tracking import default_workers  # noqa: E402
 from amb_model.assembly import assemble  # noqa: E402
 from amb_model.machine import Machine  # noqa: E402
@@ -94,14 +94,13 @@ def build_costs(data: dict, repeat: int) -> dict[str, float]:
     m = Machine.from_dict(data)
     model = assemble(m)
     plant = modal_plant(m)
-    loops = [BearingLoop.from_machine(b) for b in m.magnetic_bearings]
+    loops, laws = machine_loops(m)
     return {
         "schema": best_of(lambda: Machine.from_dict(data), repeat),
         "assembly": best_of(lambda: assemble(m), repeat),
         "reduction": best_of(lambda: reduce(model, m.model.guyan, m.model.n_modes), repeat),
         "plant": best_of(lambda: modal_plant(m), repeat),  # assembly + reduction + projection
-        "loop": best_of(lambda: close_loop(plant, [BearingLoop.from_machine(b)
-                                                   for b in m.magnetic_bearings]), repeat),
+        "loop": best_of(lambda: close_loop(plant, *machine_loops(m)), repeat),
         "closed_loop": best_of(lambda: aa.closed_loop(m), repeat),
         "_loops": len(loops),
     }

@@ -30,9 +30,10 @@ def _first_of_each(records: list) -> list:
     return out
 
 
-def lockstep_run(tmp_path, n_steps: int, model_params: dict, dt: float = DT):
-    """Model + controller in lockstep for ``n_steps`` samples; returns the recorded
-    (k, positions) and (k, currents), sample-ordered."""
+def lockstep_run(tmp_path, n_steps: int, model_params: dict, dt: float = DT,
+                 machine=rh.MACHINE):
+    """Model + controller in lockstep for ``n_steps`` samples of ``machine``; returns the
+    recorded (k, positions) and (k, currents), sample-ordered."""
     dom = rh.new_domain_id()
     env = rh.ros_env(tmp_path, dom)
     probe = rh.Probe(dom)
@@ -40,10 +41,10 @@ def lockstep_run(tmp_path, n_steps: int, model_params: dict, dt: float = DT):
                            keep=lambda m: (rh.stamp_index(m.header.stamp, dt), list(m.position)))
     currents = probe.record(JointState, "/amb/currents",
                             keep=lambda m: (rh.stamp_index(m.header.stamp, dt), list(m.effort)))
-    params = {"machine": str(rh.MACHINE), "mode": "lockstep", "dt": dt, "max_steps": n_steps,
+    params = {"machine": str(machine), "mode": "lockstep", "dt": dt, "max_steps": n_steps,
               "min_subscribers": 2, **model_params}
     ctrl = rh.NodeProcess("amb_controller.controller_node",
-                          {"machine": str(rh.MACHINE), "dt": dt}, tmp_path, env)
+                          {"machine": str(machine), "dt": dt}, tmp_path, env)
     try:  # the whole run may take less than discovery: see the controller before starting
         probe.wait_for_publisher("/amb/currents", watch=(ctrl,))
     except (TimeoutError, RuntimeError) as exc:
@@ -88,6 +89,33 @@ def test_lockstep_run_equals_offline_simulation_sample_by_sample(tmp_path):
           f"(signal {np.abs(y).max():.2e} m), max |du| = {du:.3e} A")
     assert dy <= 1e-12 * np.abs(y).max()
     assert du <= 1e-12 * np.abs(u).max()
+
+
+def test_the_twin_levitates_the_cog_rig_from_an_offset_exactly_as_offline(tmp_path):
+    """Translation/tilt control (one law over both bearings per axis) through the nodes:
+    the rig of config/machines/rig_cog_control.yaml released off centre under gravity,
+    nonlinear actuator, a run-up and seeded sensor noise (which, unlike the offset, tilts
+    the rotor: both channels work); the controller node answers both bearings of a sample
+    together."""
+    machine = rh.REPO / "config" / "machines" / "rig_cog_control.yaml"
+    m = Machine.from_yaml(machine)
+    dt, n = m.twin.dt, 1500
+    opts = dict(initial_offset=[8.0e-5, -6.0e-5], actuator_law="nonlinear", initial_speed=0.0,
+                speed=600.0, acceleration=4000.0, sensor_noise=2e-7, noise_seed=3)
+    y, u = lockstep_run(tmp_path, n, opts, dt=dt, machine=machine)
+    sim = simulate(m, dt, n, initial_offset=complex(*opts["initial_offset"]), speed=0.0,
+                   target_speed=600.0, acceleration=4000.0, actuator_law="nonlinear",
+                   sensor_noise=2e-7, seed=3)
+    dy = np.abs(y - sim.positions[:n]).max()
+    du = np.abs(u - sim.currents[:n]).max()
+    print(f"COG rig, lockstep vs offline over {n} samples: max |dy| = {dy:.3e} m, "
+          f"max |du| = {du:.3e} A")
+    assert dy <= 1e-12 * np.abs(y).max()
+    assert du <= 1e-12 * np.abs(u).max()
+    # it levitates: the sensors leave the offset towards the centre (gravity sag < offset)
+    r0, r1 = (np.hypot(y[k, 0::2], y[k, 1::2]).max() for k in (0, -1))
+    assert r1 < 0.5 * r0, (r0, r1)
+    assert np.abs(u[:, :2] - u[:, 2:]).max() > 1e-3  # the tilt channel drove A and B apart
 
 
 def _matrix_pencil(signals: np.ndarray, order: int, L: int) -> np.ndarray:

@@ -107,11 +107,19 @@ def test_pure_gain_discretises_to_itself():
         ),
         (
             lambda: DiscreteController(
-                DiscreteStateSpace(np.eye(1), np.ones((1, 2)), np.ones((1, 1)), np.ones((1, 2)),
+                DiscreteStateSpace(np.eye(1), np.ones((1, 0)), np.ones((1, 1)), np.ones((1, 0)),
                                    DT, "zoh"),
                 2,
             ),
-            r"law: must be SISO",
+            r"law: needs at least one input and one output, got 0 inputs",
+        ),
+        (
+            lambda: DiscreteController(
+                DiscreteStateSpace(np.eye(1), np.ones((1, 2)), np.ones((2, 1)), np.ones((2, 2)),
+                                   DT, "zoh"),
+                2, limit=[1.0, 2.0, 3.0],
+            ),
+            r"limit: need one value per output \(2\), got 3",
         ),
         (
             lambda: DiscreteController.from_settings(None, None, KA, TAU_A, DT, 2),
@@ -180,11 +188,18 @@ def test_reset_zeroes_the_state_and_the_response_repeats():
     assert np.array_equal(run(ctrl, v), a)
 
 
-def test_from_settings_is_the_discretised_controller_then_amplifier():
-    ctrl = DiscreteController.from_settings(PID, None, KA, TAU_A, DT, n_axes=1, method="zoh")
-    ref = discretise(realise(CHANNEL), DT, "zoh")
-    for k in "ABCD":
-        assert np.array_equal(getattr(ctrl.law, k), getattr(ref, k))
+@pytest.mark.parametrize("method", ["tustin", "zoh"])
+def test_from_settings_is_the_discretised_controller_then_amplifier(method):
+    """The law and the amplifier are realised apart and put in series (the one path of
+    every law, SISO or MIMO): another realisation than that of the product transfer
+    function, the same sampled transfer function (Tustin and the zero-order hold do not
+    depend on the realisation) and the same poles."""
+    ctrl = DiscreteController.from_settings(PID, None, KA, TAU_A, DT, n_axes=1, method=method)
+    ref = discretise(realise(CHANNEL), DT, method)
+    w = 2 * np.pi * np.geomspace(1.0, 0.45 / DT, 60)
+    got, want = ctrl.law.frequency_response(w), ref.frequency_response(w)
+    assert np.max(np.abs(got - want) / np.abs(want)) < 1e-10
+    assert np.sort_complex(ctrl.law.poles) == pytest.approx(np.sort_complex(ref.poles), abs=1e-12)
     with pytest.raises(ValueError, match=r"v: expected shape \(1,\)"):
         ctrl.step(np.zeros(2))
 

@@ -15,6 +15,7 @@ from amb_model.machine import Machine
 from amb_model.twin import (
     Twin,
     clearance_zone,
+    controller_laws,
     controller_settings,
     rigid_offset_state,
     speed_profile,
@@ -105,10 +106,15 @@ def test_dropped_rotor_touches_down_and_rests_on_the_auxiliary_bearing(machine):
 
 
 def test_controller_bank_is_the_per_bearing_law_on_sensor_voltages(machine):
-    from amb_analysis.sampled_loop import bearing_controller
+    from amb_controller.discrete import DiscreteController
 
-    bank = ControllerBank(controller_settings(machine), 1e-4)
-    ref = [bearing_controller(b, 1e-4) for b in machine.magnetic_bearings]
+    bank = ControllerBank(controller_settings(machine), 1e-4, laws=controller_laws(machine))
+    ref = []
+    for b in machine.magnetic_bearings:  # each bearing's own law, built from its numbers
+        c = b.controller
+        ref.append(DiscreteController.from_settings(
+            c.pid.model_dump() if c.pid else None, c.tf.model_dump() if c.tf else None,
+            b.amplifier.gain, b.amplifier.tau, 1e-4, 2, limit=b.actuator.max_current))
     rng = np.random.default_rng(0)
     for _ in range(50):
         y = rng.normal(0, 1e-5, 4)

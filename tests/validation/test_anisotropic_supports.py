@@ -97,7 +97,7 @@ def real_xy_closed_loop(machine: Machine, speed: float):
     axis. Returns ``(A, force_input, displacement_output, model)``: the state matrix,
     the map from nodal forces ``[f_u, f_v]`` to the state derivative, and the map from
     the state to the DOFs ``[u, v]``."""
-    from amb_analysis.closed_loop import BearingLoop
+    from amb_controller.laws import controller_tf, first_order_lag
     from amb_model.amb_element import bearing_elements
 
     MM, CC, KK, model = real_xy_matrices(machine, speed)
@@ -110,14 +110,18 @@ def real_xy_closed_loop(machine: Machine, speed: float):
         KK[n:, n:] += Ku
     chains = []  # (sensor row over [u, v], force column over [u, v], SISO blocks)
     for e, b in zip(elements, machine.magnetic_bearings, strict=True):
-        loop = BearingLoop.from_machine(b)
+        c = b.controller
+        loop = (first_order_lag(b.sensor.gain, b.sensor.tau).to_state_space(),
+                controller_tf(c.pid.model_dump() if c.pid else None,
+                              c.tf.model_dump() if c.tf else None).to_state_space(),
+                first_order_lag(b.amplifier.gain, b.amplifier.tau).to_state_space())
         for axis in (0, 1):
             row, col = np.zeros(2 * n), np.zeros(2 * n)
             row[axis * n:(axis + 1) * n] = e.sensor_row(n)
             col[axis * n:(axis + 1) * n] = e.force_per_current(n)
             chains.append((row, col, loop))
     n2 = 2 * n
-    sizes = [c[2].n_states for c in chains]
+    sizes = [sum(block.n_states for block in c[2]) for c in chains]
     N = 2 * n2 + sum(sizes)
     A = np.zeros((N, N))
     Minv = la.inv(MM)
@@ -125,7 +129,7 @@ def real_xy_closed_loop(machine: Machine, speed: float):
     A[n2:2 * n2, :n2] = np.eye(n2)
     r = 2 * n2
     for (row, col, loop), k in zip(chains, sizes, strict=True):
-        sen, law, amp = loop.sensor, loop.controller, loop.amplifier
+        sen, law, amp = loop
         ks, kc = sen.n_states, law.n_states
         js, jc, ja = slice(r, r + ks), slice(r + ks, r + ks + kc), slice(r + ks + kc, r + k)
         y = np.zeros(N)

@@ -1,14 +1,15 @@
 """The exact closed loop A_CL(Omega) of eq. 22-23, controller states included.
 
-Signal chain of each bearing (one complex SISO channel, the same real law on x
-and y): displacement at the sensor ``y_s`` -> sensor ``ks/(tau_s s + 1)`` ->
-``v_t`` -> controller ``C(s)`` (PID and/or TF) -> ``v_c`` (amplifier input) ->
+Signal chain of each bearing (complex signals, the same real law on x and y):
+displacement at the sensor ``y_s`` -> sensor ``ks/(tau_s s + 1)`` -> ``v_t`` -> the law
+that reads it (the bearing's own PID and/or TF, or an entry of ``controllers`` over
+several bearings: ``amb_model.control_laws``) -> ``v_c`` (amplifier input) ->
 amplifier ``ka/(tau_a s + 1)`` -> control current ``i_c`` -> actuator force
 ``-ki i_c`` on the rotor. With every gain positive the loop restores (net DC
 stiffness ``ki ka kc ksens - ks``).
 
 State order of the closed loop: plant modal states ``[eta', eta]``, then the sensor
-states of every bearing, then their controller states, then their amplifier states, each
+states of every bearing, then the laws' states (law after law), then the amplifier states, each
 state scaled by a power of 2 (diagonal balancing, ``ClosedLoop.scaling``).
 ``A_CL(Omega) = A0 + Omega A1``: everything that does not depend on speed is built once.
 """
@@ -20,8 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as la
 
-from amb_controller.laws import controller_tf, first_order_lag
+from amb_controller.laws import first_order_lag
+from amb_controller.mimo import law_state_space
 from amb_controller.transfer_function import StateSpace
+from amb_model.control_laws import Law, machine_laws
 from amb_model.loads import static_force, unbalance_force
 from amb_model.machine import Machine, MachineError, MagneticBearing
 from amb_model.plant import ModalPlant, doubled, modal_plant
@@ -29,30 +32,63 @@ from amb_model.plant import ModalPlant, doubled, modal_plant
 
 @dataclass(frozen=True)
 class BearingLoop:
-    """The three SISO blocks of one bearing, realised in controllable canonical form."""
+    """The sensor and amplifier of one bearing, realised in controllable canonical form."""
 
     name: str
     sensor: StateSpace
-    controller: StateSpace
     amplifier: StateSpace
 
     @classmethod
     def from_machine(cls, bearing: MagneticBearing) -> BearingLoop:
-        ctrl = bearing.controller
         return cls(
             name=bearing.name,
             sensor=first_order_lag(bearing.sensor.gain, bearing.sensor.tau).to_state_space(),
-            controller=controller_tf(
-                ctrl.pid.model_dump() if ctrl.pid else None,
-                ctrl.tf.model_dump() if ctrl.tf else None,
-            ).to_state_space(),
             amplifier=first_order_lag(bearing.amplifier.gain, bearing.amplifier.tau)
             .to_state_space(),
         )
 
     @property
     def n_states(self) -> int:
-        return self.sensor.n_states + self.controller.n_states + self.amplifier.n_states
+        return self.sensor.n_states + self.amplifier.n_states
+
+
+@dataclass(frozen=True)
+class LawLoop:
+    """One control law (``amb_model.control_laws``) realised: the sensor voltages of its
+    input bearings to the amplifier commands of its output bearings."""
+
+    name: str
+    inputs: tuple[int, ...]
+    outputs: tuple[int, ...]
+    law: StateSpace
+
+    @classmethod
+    def from_law(cls, law: Law) -> LawLoop:
+        return cls(law.name, law.inputs, law.outputs, law_state_space(law.settings()))
+
+
+def machine_loops(machine: Machine) -> tuple[list[BearingLoop], list[LawLoop]]:
+    """The bearings' sensor and amplifier blocks, and the machine's laws, realised."""
+    return ([BearingLoop.from_machine(b) for b in machine.magnetic_bearings],
+            [LawLoop.from_law(law) for law in machine_laws(machine)])
+
+
+def _law_matrices(laws: list[LawLoop], n_bearings: int) -> LoopMatrices:
+    """Every law as one system from the bearings' sensor voltages to their amplifier
+    commands: the laws' states one after the other, each law's B, C, D at its bearings."""
+    n = sum(w.law.n_states for w in laws)
+    A = np.zeros((n, n))
+    B, C = np.zeros((n, n_bearings)), np.zeros((n_bearings, n))
+    D = np.zeros((n_bearings, n_bearings))
+    r = 0
+    for w in laws:
+        k, ins, outs = w.law.n_states, list(w.inputs), list(w.outputs)
+        A[r:r + k, r:r + k] = w.law.A
+        B[r:r + k, ins] = w.law.B
+        C[np.ix_(outs, range(r, r + k))] = w.law.C
+        D[np.ix_(outs, ins)] = w.law.D
+        r += k
+    return LoopMatrices(A, B, C, D)
 
 
 @dataclass(frozen=True)
@@ -98,6 +134,7 @@ class ClosedLoop:
     n_plant: int  # leading states that belong to the mechanical plant
     plant: ModalPlant
     loops: tuple[BearingLoop, ...]
+    laws: tuple[LawLoop, ...]
     gain: float
     scaling: np.ndarray  # zeta = scaling * zeta': the diagonal balancing of the states
     A_conj: np.ndarray | None = None  # zeta' gains A_conj conj(zeta): anisotropic supports
@@ -128,16 +165,18 @@ class ClosedLoop:
         return unbalance_force(machine, self.plant.model)
 
 
-def close_loop(plant: ModalPlant, loops: list[BearingLoop], gain: float = 1.0,
-               scaling: np.ndarray | None = None) -> ClosedLoop:
-    """Series then feedback connection of plant and bearing chains (eq. 22-23, Fig. 2).
+def close_loop(plant: ModalPlant, loops: list[BearingLoop], laws: list[LawLoop],
+               gain: float = 1.0, scaling: np.ndarray | None = None) -> ClosedLoop:
+    """Series then feedback connection of plant, bearing chains and laws (eq. 22-23,
+    Fig. 2): sensors, then the laws (each from its input bearings to its output bearings),
+    then amplifiers.
 
-    ``gain`` multiplies every controller's output (root locus against loop gain).
+    ``gain`` multiplies every law's output (root locus against loop gain).
     ``scaling``: the diagonal state scaling to use (default: balance this loop's A0).
     """
     np_ = plant.n_states
     sen = _block_diag([b.sensor for b in loops])
-    ctl = _block_diag([b.controller for b in loops])
+    ctl = _law_matrices(laws, len(loops))
     amp = _block_diag([b.amplifier for b in loops])
     ns, nc, na = sen.A.shape[0], ctl.A.shape[0], amp.A.shape[0]
     n = np_ + ns + nc + na
@@ -204,6 +243,7 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], gain: float = 1.0,
         n_plant=np_,
         plant=plant,
         loops=tuple(loops),
+        laws=tuple(laws),
         gain=gain,
         scaling=d,
         A_conj=A_conj,
@@ -215,11 +255,11 @@ def closed_loop(machine: Machine, gain: float = 1.0, anisotropic: bool = False) 
     ``anisotropic``: the caller takes supports that differ in x and y (``A_conj``)."""
     # A machine without magnetic bearings gives the mechanical model alone (no loop states).
     plant = modal_plant(machine, bearings=True, anisotropic=anisotropic)
-    loops = [BearingLoop.from_machine(b) for b in machine.magnetic_bearings]
-    return close_loop(plant, loops, gain)
+    loops, laws = machine_loops(machine)
+    return close_loop(plant, loops, laws, gain)
 
 
 def with_gain(loop: ClosedLoop, gain: float) -> ClosedLoop:
     """The same loop with another overall gain factor (same plant, same state scaling, so
     the two state matrices can be compared and combined)."""
-    return close_loop(loop.plant, list(loop.loops), gain, loop.scaling)
+    return close_loop(loop.plant, list(loop.loops), list(loop.laws), gain, loop.scaling)

@@ -36,6 +36,9 @@ def bearing_stiffness(bearing: MagneticBearing, s) -> np.ndarray:
     """K_eq(s) = ki Ga(s) C(s) Gs(s) - ks [N/m] of one bearing (collocated), s [1/s]."""
     ki, ks = bearing.actuator.coefficients
     ctrl = bearing.controller
+    if ctrl is None:
+        raise MachineError(f"critical speed map: bearing {bearing.name} is driven by an entry "
+                           "of controllers, which has no stiffness of its own bearing alone")
     law = controller_tf(ctrl.pid.model_dump() if ctrl.pid else None,
                         ctrl.tf.model_dump() if ctrl.tf else None)
     amp = first_order_lag(bearing.amplifier.gain, bearing.amplifier.tau)

@@ -181,7 +181,7 @@ def closed_loop_of(machine: Machine):
     """``closed_loop(machine)`` with the mechanical plant from the per-process cache."""
     from amb_model.plant import modal_plant
 
-    from .closed_loop import BearingLoop, close_loop
+    from .closed_loop import close_loop, machine_loops
 
     key = _plant_key(machine.model_dump())
     plant = _plants.get(key)
@@ -190,7 +190,7 @@ def closed_loop_of(machine: Machine):
         if len(_plants) >= PLANT_CACHE:
             _plants.pop(next(iter(_plants)))
         _plants[key] = plant
-    return close_loop(plant, [BearingLoop.from_machine(b) for b in machine.magnetic_bearings])
+    return close_loop(plant, *machine_loops(machine))
 
 
 def least_decay(machine: Machine, speeds: np.ndarray) -> dict[str, Any]:

@@ -37,7 +37,7 @@ import scipy.linalg as la
 from scipy.optimize import brentq, minimize_scalar
 
 from amb_controller.laws import controller_tf
-from amb_model.machine import Machine
+from amb_model.machine import Machine, MachineError
 
 from . import arguments, export
 from .closed_loop import closed_loop
@@ -254,6 +254,10 @@ def loop_transfer(machine: Machine, bearing: str, frequencies_hz, speed: float =
         s = np.atleast_1d(np.asarray(s, dtype=complex))
         return np.array([-(C @ la.solve(x * eye - A, B, check_finite=False)) for x in s])
     ctrl = machine.bearing(bearing).controller
+    if ctrl is None:
+        raise MachineError(f"loop_transfer: bearing {bearing} is driven by an entry of "
+                           "controllers, whose law spans several bearings: C and P of this "
+                           "axis alone are not defined (aa.sensitivity is)")
     law = controller_tf(ctrl.pid.model_dump() if ctrl.pid else None,
                         ctrl.tf.model_dump() if ctrl.tf else None)
 

@@ -12,37 +12,38 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as la
 
+from amb_controller.channel import ControllerBank
 from amb_controller.discrete import DiscreteController
-from amb_model.machine import Machine, MachineError, MagneticBearing
+from amb_model.machine import Machine, MachineError
 from amb_model.realtime import computation_delay
 from amb_model.sampled import SampledStep, sample, sensed_plant
+from amb_model.twin import controller_laws, controller_settings
 
 from . import arguments
 
 
-def bearing_controller(bearing: MagneticBearing, dt: float, n_axes: int = 2,
-                       method: str = "tustin") -> DiscreteController:
-    """The discrete law the controller node runs for one bearing (x and y axes)."""
-    c = bearing.controller
-    return DiscreteController.from_settings(
-        c.pid.model_dump() if c.pid else None,
-        c.tf.model_dump() if c.tf else None,
-        bearing.amplifier.gain, bearing.amplifier.tau, dt, n_axes,
-        method=method, limit=bearing.actuator.max_current,
-    )
+def machine_bank(machine: Machine, dt: float, method: str = "tustin",
+                 gain_scale: float = 1.0) -> ControllerBank:
+    """The discrete laws exactly as the controller node runs them (one per law of the
+    machine, :mod:`amb_model.control_laws`)."""
+    return ControllerBank(controller_settings(machine), dt, method=method,
+                          gain_scale=gain_scale, laws=controller_laws(machine))
 
 
 def sampled_loop_matrix(step: SampledStep, C_voltage: np.ndarray,
-                        laws: list[DiscreteController], delay_steps: int = 0) -> np.ndarray:
+                        laws: list[DiscreteController], delay_steps: int = 0,
+                        wiring: list[tuple[list[int], list[int]]] | None = None) -> np.ndarray:
     """Closed-loop transition matrix of plant step, discrete laws and a pure delay.
 
+    ``wiring``: each law's (input bearings, output bearings); None: law j serves bearing j.
     With supports that differ in x and y (``step.Ad_conj``), the matrix of
     ``[state, conj(state)]``: ``[[T, T_conj], [conj(T_conj), conj(T)]]``, where ``T_conj``
     carries the plant's ``Ad_conj conj(x) + Bd_conj conj(i)`` (the laws are real, so the
     conjugate loop is the same loop). Its eigenvalues are the real sampled loop's."""
     if delay_steps < 0:
         raise ValueError(f"delay_steps: must be >= 0, got {delay_steps}")
-    nb = len(laws)
+    nb = C_voltage.shape[0]
+    wiring = [([j], [j]) for j in range(len(laws))] if wiring is None else wiring
     n_p = step.Ad.shape[0]
     n_c = sum(c.law.n_states for c in laws)
     n = n_p + n_c + delay_steps * nb
@@ -51,13 +52,14 @@ def sampled_loop_matrix(step: SampledStep, C_voltage: np.ndarray,
     # u_k = g (Cc xc_k + Dc v_k), v_k = C_v x_k, as a row map of the state (one per bearing)
     u = np.zeros((nb, n), dtype=complex)
     r = n_p
-    for j, c in enumerate(laws):
+    for c, (ins, outs) in zip(laws, wiring, strict=True):
         k = c.law.n_states
         g = c.gain_scale
+        Cv = C_voltage[ins]
         T[r:r + k, r:r + k] = c.law.A
-        T[r:r + k, :n_p] = np.outer(c.law.B[:, 0], C_voltage[j])
-        u[j, r:r + k] = g * c.law.C[0]
-        u[j, :n_p] = g * c.law.D[0, 0] * C_voltage[j]
+        T[r:r + k, :n_p] = c.law.B @ Cv
+        u[outs, r:r + k] = g * c.law.C
+        u[outs, :n_p] = g * c.law.D @ Cv
         r += k
     # i_k as a row map of the state: u itself, or the last delay register
     held = u
@@ -89,13 +91,14 @@ class SampledLoop:
             raise ValueError(f"dt: must be > 0 s, got {dt}")
         self.delay_steps = arguments.count("delay_steps", delay_steps)
         self.sensed = sensed_plant(machine)
-        self.laws = [bearing_controller(b, self.dt, method=method)
-                     for b in machine.magnetic_bearings]
+        bank = machine_bank(machine, self.dt, method=method)
+        self.laws, self.wiring = bank.laws, bank.wiring
 
     def matrix(self, speed: float) -> np.ndarray:
         """Closed-loop transition matrix over one sample at ``speed`` [rad/s]."""
         step = sample(self.sensed, arguments.value("speed", speed), self.dt)
-        return sampled_loop_matrix(step, self.sensed.C_voltage, self.laws, self.delay_steps)
+        return sampled_loop_matrix(step, self.sensed.C_voltage, self.laws, self.delay_steps,
+                                   self.wiring)
 
     def eigenvalues(self, speed: float) -> np.ndarray:
         """s-plane eigenvalues ``ln(z)/dt`` [1/s] (z = 0 maps to -inf)."""

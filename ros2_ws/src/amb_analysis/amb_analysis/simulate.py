@@ -15,7 +15,7 @@ import numpy as np
 
 from amb_controller.channel import ControllerBank
 from amb_model.machine import Machine
-from amb_model.twin import Twin, controller_settings
+from amb_model.twin import Twin, controller_laws, controller_settings
 
 
 @dataclass(frozen=True)
@@ -41,7 +41,8 @@ def make_pair(machine: Machine, dt: float, method: str = "tustin", gain_scale: f
               **twin_options) -> tuple[Twin, ControllerBank]:
     """The twin and the controller bank exactly as the two nodes build them."""
     twin = Twin(machine, dt, **twin_options)
-    bank = ControllerBank(controller_settings(machine), dt, method=method, gain_scale=gain_scale)
+    bank = ControllerBank(controller_settings(machine), dt, method=method, gain_scale=gain_scale,
+                          laws=controller_laws(machine))
     return twin, bank
 
 

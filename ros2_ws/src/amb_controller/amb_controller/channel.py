@@ -1,16 +1,20 @@
-"""What the controller node steps: one discrete law per bearing (x and y axes), the
+"""What the controller node steps: the machine's discrete laws (x and y axes), the
 enable switch and the watchdog. Plain arrays in, plain arrays out; no ROS, no amb_model.
 
 Per bearing the settings are a plain dict (the node reads them from the machine file)::
 
-    {"name": "A", "pid": {...} | None, "tf": {...} | None,
-     "amp_gain": A/V, "amp_tau": s, "sensor_gain": V/m, "max_current": A | None}
+    {"name": "A", "amp_gain": A/V, "amp_tau": s, "sensor_gain": V/m, "max_current": A | None,
+     "pid": {...} | None, "tf": {...} | None}     # pid/tf: the bearing's own law, if any
+
+and the laws, when given, are the plain settings of :mod:`amb_controller.mimo` (inputs and
+outputs as bearing indices); without them each bearing runs its own ``pid``/``tf``.
 
 At sample k the measured displacements ``y_k`` [m] (axis order ``A.x, A.y, B.x, ...``)
-are turned back into sensor voltages ``v_k = sensor_gain * y_k`` and each bearing's law
-(controller + amplifier, discretised at the loop period, current limit with clamping
-anti-windup: :class:`~amb_controller.discrete.DiscreteController`) gives the coil
-currents to hold over ``[k, k+1)``.
+are turned back into sensor voltages ``v_k = sensor_gain * y_k`` and each law (its
+inputs' voltages of that sample in, then the amplifiers of its outputs, discretised at the
+loop period, current limit with clamping anti-windup:
+:class:`~amb_controller.discrete.DiscreteController`) gives the coil currents of its
+outputs to hold over ``[k, k+1)``.
 """
 
 from __future__ import annotations
@@ -39,16 +43,57 @@ def bearing_settings_error(s: dict) -> str | None:
     tau = s.get("amp_tau", 0.0)
     if not isinstance(tau, (int, float)) or not (math.isfinite(tau) and tau >= 0):
         return f"{s.get('name', '?')}.amp_tau: must be finite and >= 0 [s], got {tau!r}"
-    if s.get("pid") is None and s.get("tf") is None:
-        return f"{s.get('name', '?')}: give pid, tf or both"
     return None
 
 
+def own_laws(bearings: list[dict]) -> list[dict]:
+    """Each bearing's own ``pid``/``tf`` as a law of one channel from it to itself."""
+    laws = []
+    for j, s in enumerate(bearings):
+        if s.get("pid") is None and s.get("tf") is None:
+            raise ValueError(f"{s.get('name', '?')}: give pid, tf or both")
+        laws.append({"name": s.get("name", f"bearing {j}"), "inputs": [j], "outputs": [j],
+                     "channels": [{"pid": s.get("pid"), "tf": s.get("tf")}],
+                     "input_matrix": [[1.0]], "output_matrix": [[1.0]]})
+    return laws
+
+
+def _rows(indices: list[int]) -> slice | np.ndarray:
+    """A run of consecutive bearings as a slice (a view of the voltages), else an index."""
+    first = indices[0]
+    if list(indices) == list(range(first, first + len(indices))):
+        return slice(first, first + len(indices))
+    return np.asarray(indices)
+
+
+def _check_wiring(laws: list[dict], n_bearings: int) -> None:
+    """Every bearing driven by exactly one law; every index a bearing."""
+    driven: dict[int, str] = {}
+    for law in laws:
+        name = law.get("name", "?")
+        for key in ("inputs", "outputs"):
+            idx = law.get(key)
+            if not idx or any(isinstance(j, bool) or not isinstance(j, (int, np.integer))
+                              or not 0 <= j < n_bearings for j in idx):
+                raise ValueError(f"{name}.{key}: must be bearing indices 0..{n_bearings - 1}, "
+                                 f"got {idx!r}")
+        for j in law["outputs"]:
+            if j in driven:
+                raise ValueError(f"{name}.outputs: bearing {j} is already driven by "
+                                 f"{driven[j]}")
+            driven[j] = name
+    missing = sorted(set(range(n_bearings)) - set(driven))
+    if missing:
+        raise ValueError(f"laws: bearings {missing} are driven by no law")
+
+
 class ControllerBank:
-    """The discrete laws of every bearing at loop period ``dt`` [s]."""
+    """The discrete laws of every bearing at loop period ``dt`` [s]; ``laws`` None: each
+    bearing's own ``pid``/``tf``."""
 
     def __init__(self, bearings: list[dict], dt: float, method: str = "tustin",
-                 gain_scale: float = 1.0, enabled: bool = True) -> None:
+                 gain_scale: float = 1.0, enabled: bool = True,
+                 laws: list[dict] | None = None) -> None:
         if not bearings:
             raise ValueError("bearings: need at least one bearing")
         if method not in METHODS:
@@ -61,12 +106,24 @@ class ControllerBank:
         self.names = [f"{s['name']}.{a}" for s in bearings for a in ("x", "y")]
         self.dt = float(dt)
         self.method = method
-        self.laws = [DiscreteController.from_settings(
-            s.get("pid"), s.get("tf"), s["amp_gain"], s.get("amp_tau", 0.0), dt, 2,
-            method=method, limit=s.get("max_current")) for s in bearings]
+        laws = own_laws(bearings) if laws is None else laws
+        _check_wiring(laws, len(bearings))
+        self.wiring = [(list(law["inputs"]), list(law["outputs"])) for law in laws]
+        self.laws = []
+        for law in laws:
+            outs = [bearings[j] for j in law["outputs"]]
+            try:
+                self.laws.append(DiscreteController.from_law(
+                    law, [(s["amp_gain"], s.get("amp_tau", 0.0)) for s in outs], dt, 2,
+                    method=method, limit=[s.get("max_current") for s in outs]))
+            except ValueError as exc:
+                raise ValueError(f"{law.get('name', '?')}.{exc}") from exc
+        self._rows = [(_rows(i), _rows(o)) for i, o in self.wiring]
         self._gain = np.repeat([float(s["sensor_gain"]) for s in bearings], 2)
         self._out = np.zeros(len(self.names))
+        self._out2 = self._out.reshape(-1, 2)  # (bearing, axis) view
         self._v = np.empty(len(self.names))
+        self._v2 = self._v.reshape(-1, 2)
         self.gain_scale = gain_scale
         self.enabled = bool(enabled)
 
@@ -103,10 +160,10 @@ class ControllerBank:
         if not self.enabled:
             out[:] = 0.0
             return out
-        v = self._v
-        np.multiply(positions, self._gain, out=v)
-        for j, law in enumerate(self.laws):
-            out[2 * j:2 * j + 2] = law.step(v[2 * j:2 * j + 2])
+        np.multiply(positions, self._gain, out=self._v)
+        v, out2 = self._v2, self._out2
+        for law, (rows_in, rows_out) in zip(self.laws, self._rows, strict=True):
+            out2[rows_out] = law.step(v[rows_in])
         return out
 
     def zero(self) -> np.ndarray:

@@ -38,7 +38,7 @@ from amb_model.node_main import run_node
 from amb_model.node_parameters import Limit, declare, refusal
 from amb_model.plausibility import log_plausibility
 from amb_model.subscription_wait import SubscriptionWait
-from amb_model.twin import controller_settings, runaway_bounds
+from amb_model.twin import controller_laws, controller_settings, runaway_bounds
 
 from .channel import ControllerBank, watchdog_expired
 from .discrete import METHODS
@@ -138,7 +138,8 @@ def build_bank(p: dict) -> tuple[ControllerBank, Machine, object]:
         raise ValueError(f"dt: 0 means the machine file's twin.dt, which {p['machine']} does "
                          "not give; set dt [s] or add twin: {dt: ...} to the machine file")
     bank = ControllerBank(controller_settings(machine), dt, method=p["method"],
-                          gain_scale=float(p["gain_scale"]), enabled=p["enabled"])
+                          gain_scale=float(p["gain_scale"]), enabled=p["enabled"],
+                          laws=controller_laws(machine))
     verdict = law_verdict(machine, dt, p["method"])
     if not verdict.stable and not p["allow_unstable"]:
         raise ValueError(f"refused: {verdict.sentence()}; set allow_unstable:=true to run it "

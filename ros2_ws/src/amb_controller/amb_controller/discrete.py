@@ -2,8 +2,8 @@
 
 The controller node samples the sensor voltages every ``dt`` seconds and holds
 the computed coil currents until the next sample. The law it runs is the
-controller and the amplifier model together (``laws.channel_tf``), discretised
-here (Tustin by default, or zero-order hold).
+controller and the amplifier model together (``mimo.law_state_space`` in series with
+``mimo.amplifier_bank``), discretised here (Tustin by default, or zero-order hold).
 """
 
 from __future__ import annotations
@@ -14,8 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from .laws import channel_tf, controller_tf
-from .realisation import realise
+from .mimo import amplifier_bank, law_state_space
 from .transfer_function import StateSpace
 
 __all__ = ["METHODS", "DiscreteController", "DiscreteStateSpace", "discretise"]
@@ -106,71 +105,88 @@ def discretise(ss: StateSpace, dt: float, method: str = "tustin") -> DiscreteSta
 
 
 class DiscreteController:
-    """Runs one discretised SISO law on ``n_axes`` independent axes at once.
+    """Runs one discretised law on ``n_axes`` independent axes at once (x and y of the
+    bearings it serves), SISO or MIMO.
 
     The state array has shape ``(n_states, n_axes)``; every axis uses the same
-    matrices. At sample k, with sensor voltages ``v_k`` [V]::
+    matrices. At sample k, with the sensor voltages ``v_k`` [V] of the law's inputs::
 
-        u_k     = gain_scale * (C x_k + D v_k)        # current [A], held over [k, k+1)
+        u_k     = gain_scale * (C x_k + D v_k)        # currents [A], held over [k, k+1)
         x_{k+1} = A x_k + B v_k
 
-    Output saturation at ``+-limit`` [A] (None = no limit) with anti-windup by
-    *conditional integration (clamping)*, per axis: when the unsaturated output
-    ``|u_k|`` exceeds ``limit`` and the state update would move the state's
-    contribution to the output further out (``sign(u_k) C (x_{k+1} - x_k) > 0``),
-    the state is held (``x_{k+1} = x_k``); otherwise it updates normally. This
-    works for any state-space law (integrators, lead filters, amplifier lag)
-    without a tuning gain, and while no axis saturates it is exactly the plain law.
+    Output saturation at ``+-limit`` [A] (None = no limit; one value, or one per output)
+    with anti-windup by *conditional integration (clamping)*, per axis: when an unsaturated
+    output ``|u_k|`` exceeds its limit and the state update would move the state's
+    contribution to that output further out (``sign(u_k) C (x_{k+1} - x_k) > 0``), the
+    axis's state is held (``x_{k+1} = x_k``); otherwise it updates normally. This works for
+    any state-space law (integrators, lead filters, amplifier lag) without a tuning gain,
+    and while no output saturates it is exactly the plain law.
 
     ``anti_windup=False`` only clips the output (the state runs on as if
     unlimited): kept for comparison, it winds up.
 
     ``gain_scale`` [-] multiplies the law's output (the loop gain factor of a
     root locus); settable at run time, must be finite and >= 0.
+
+    A SISO law steps ``v`` of shape ``(n_axes,)`` and returns ``(n_axes,)``; a law of
+    ``n_in`` inputs and ``n_out`` outputs steps ``(n_in, n_axes)`` and returns
+    ``(n_out, n_axes)`` (a SISO law takes ``(1, n_axes)`` too).
     """
 
     def __init__(
         self,
         law: DiscreteStateSpace,
         n_axes: int,
-        limit: float | None = None,
+        limit: float | list[float | None] | None = None,
         gain_scale: float = 1.0,
         anti_windup: bool = True,
     ) -> None:
-        if law.A.shape[0] != law.B.shape[0] or law.B.shape[1] != 1 or law.C.shape[0] != 1:
-            raise ValueError(
-                f"law: must be SISO (one input, one output), got {law.C.shape[0]} outputs "
-                f"and {law.B.shape[1]} inputs"
-            )
         if any(np.iscomplexobj(getattr(law, k)) for k in "ABCD"):
             raise ValueError("law: matrices must be real")
         if isinstance(n_axes, bool) or not isinstance(n_axes, (int, np.integer)) or n_axes < 1:
             raise ValueError(f"n_axes: must be an integer >= 1, got {n_axes!r}")
-        if limit is not None:
-            limit = float(limit)
-            if not (math.isfinite(limit) and limit > 0):
-                raise ValueError(
-                    f"limit: must be finite and > 0 [A] (None = no limit), got {limit}"
-                )
+        n, n_in, n_out = law.n_states, law.B.shape[1], law.C.shape[0]
+        if n_in < 1 or n_out < 1:
+            raise ValueError(f"law: needs at least one input and one output, got {n_in} "
+                             f"inputs and {n_out} outputs")
+        self._limits = _limits(limit, n_out)
         self.law = law
         self.n_axes = int(n_axes)
-        self._limit = limit
         self.anti_windup = bool(anti_windup)
         self.gain_scale = gain_scale
-        n = law.n_states
-        self._n = n
-        # One product does the output and the update: [[C, D], [A, B]] @ [[x], [v]].
-        M = np.empty((n + 1, n + 1))
-        M[0, :n] = law.C[0]
-        M[0, n] = law.D[0, 0]
-        M[1:, :n] = law.A
-        M[1:, n] = law.B[:, 0]
+        self._n, self._n_out = n, n_out
+        self.siso = n_in == 1 and n_out == 1
+        # One product does the outputs and the update: [[C, D], [A, B]] @ [[x], [v]].
+        M = np.empty((n_out + n, n + n_in))
+        M[:n_out, :n] = law.C
+        M[:n_out, n:] = law.D
+        M[n_out:, :n] = law.A
+        M[n_out:, n:] = law.B
         self._M = M
-        self._c = np.ascontiguousarray(law.C[0])
-        self._z = np.zeros((n + 1, self.n_axes))   # rows :n state x_k, row n input v_k
-        self._w = np.empty((n + 1, self.n_axes))   # row 0 C x + D v, rows 1: x_{k+1}
+        self._C = np.ascontiguousarray(law.C)
+        self._z = np.zeros((n + n_in, self.n_axes))     # rows :n state x_k, rows n: input v_k
+        self._w = np.empty((n_out + n, self.n_axes))    # rows :n_out C x + D v, then x_{k+1}
         self._dx = np.empty((n, self.n_axes))
-        self._shape = (self.n_axes,)
+        self._shape = (self.n_axes,) if self.siso else (n_in, self.n_axes)
+        self._shape2 = (n_in, self.n_axes)
+        self._lim = float(self._limits.min())  # below it no output saturates
+
+    @classmethod
+    def from_law(
+        cls,
+        settings: dict,
+        amplifiers: list[tuple[float, float]],
+        dt: float,
+        n_axes: int,
+        method: str = "tustin",
+        limit: float | list[float | None] | None = None,
+        anti_windup: bool = True,
+    ) -> DiscreteController:
+        """A law of plain settings (:mod:`amb_controller.mimo`) then the amplifiers of its
+        outputs (``(gain [A/V], tau [s])`` each, eq. 9), realised and discretised together
+        with sample time ``dt`` [s]: sensor voltages in, coil currents out."""
+        law = law_state_space(settings).series(amplifier_bank(amplifiers))
+        return cls(discretise(law, dt, method), n_axes, limit=limit, anti_windup=anti_windup)
 
     @classmethod
     def from_settings(
@@ -185,12 +201,18 @@ class DiscreteController:
         limit: float | None = None,
         anti_windup: bool = True,
     ) -> DiscreteController:
-        """Controller (eq. 11/12/13) then amplifier (eq. 9, gain [A/V], tau [s]),
-        realised and discretised with sample time ``dt`` [s]: sensor voltage in,
-        coil current out."""
-        law = channel_tf(controller_tf(pid, tf), amp_gain, amp_tau)
-        law_d = discretise(realise(law), dt, method)
-        return cls(law_d, n_axes, limit=limit, anti_windup=anti_windup)
+        """A bearing's own law: controller (eq. 11/12/13) then amplifier (eq. 9, gain
+        [A/V], tau [s]), through :meth:`from_law` (one channel, unit matrices)."""
+        if pid is None and tf is None:
+            raise ValueError("controller: give pid, tf or both, got neither")
+        settings = {"inputs": [0], "outputs": [0], "channels": [{"pid": pid, "tf": tf}],
+                    "input_matrix": [[1.0]], "output_matrix": [[1.0]]}
+        try:
+            return cls.from_law(settings, [(amp_gain, amp_tau)], dt, n_axes, method=method,
+                                limit=limit, anti_windup=anti_windup)
+        except ValueError as exc:
+            raise ValueError(str(exc).removeprefix("channels[0].").replace(
+                "amplifier[0].", "amplifier.")) from exc
 
     @property
     def gain_scale(self) -> float:
@@ -205,8 +227,9 @@ class DiscreteController:
 
     @property
     def limit(self) -> float | None:
-        """Current limit [A], None = unlimited."""
-        return self._limit
+        """Current limit [A] of a SISO law (the smallest of a MIMO law's), None = unlimited."""
+        lim = float(self._limits.min())
+        return None if lim == math.inf else lim
 
     @property
     def state(self) -> np.ndarray:
@@ -218,31 +241,45 @@ class DiscreteController:
         self._z[:] = 0.0
 
     def step(self, v: np.ndarray) -> np.ndarray:
-        """Sensor voltages ``v`` [V], shape ``(n_axes,)``, at sample k -> coil currents [A],
-        shape ``(n_axes,)``, to hold over ``[k, k+1)``. The returned array is the caller's."""
+        """Sensor voltages ``v`` [V] at sample k -> coil currents [A] to hold over
+        ``[k, k+1)`` (shapes in the class docstring). The returned array is the caller's."""
         v = np.asarray(v, dtype=float)
-        if v.shape != self._shape:
+        flat = v.shape == (self.n_axes,) and self.siso
+        if not flat and v.shape != self._shape2:
             raise ValueError(f"v: expected shape {self._shape}, got {v.shape}")
-        n, z, w = self._n, self._z, self._w
-        z[n] = v
+        n, n_out, z, w = self._n, self._n_out, self._z, self._w
+        z[n:] = v
         np.dot(self._M, z, out=w)
-        u = w[0] * self._gain
-        lim = self._limit
-        if lim is None:
-            z[:n] = w[1:]
-            return u
+        u = w[:n_out] * self._gain
         # max of a few floats is cheaper in Python than a numpy reduction on a tiny array
-        if max(map(abs, u.tolist())) <= lim:
-            z[:n] = w[1:]
-            return u
+        if max(map(abs, u.ravel().tolist())) <= self._lim:
+            z[:n] = w[n_out:]
+            return u[0] if flat else u
+        lim = self._limits[:, None]
         if self.anti_windup:
-            # Clamping: hold the axes that are saturated and would be driven further out.
-            np.subtract(w[1:], z[:n], out=self._dx)
-            moving_out = np.sign(u) * (self._c @ self._dx) > 0
-            hold = (np.abs(u) > lim) & moving_out
-            np.copyto(z[:n], w[1:], where=~hold)
+            # Clamping: hold the axes with an output saturated and driven further out.
+            np.subtract(w[n_out:], z[:n], out=self._dx)
+            moving_out = np.sign(u) * (self._C @ self._dx) > 0
+            hold = ((np.abs(u) > lim) & moving_out).any(axis=0)
+            np.copyto(z[:n], w[n_out:], where=~hold)
         else:
-            z[:n] = w[1:]
+            z[:n] = w[n_out:]
         np.minimum(u, lim, out=u)
         np.maximum(u, -lim, out=u)
-        return u
+        return u[0] if flat else u
+
+
+def _limits(limit, n_out: int) -> np.ndarray:
+    """Per-output current limits [A] (inf = none) from None, one value or one per output."""
+    values = [limit] * n_out if limit is None or np.isscalar(limit) else list(limit)
+    if len(values) != n_out:
+        raise ValueError(f"limit: need one value per output ({n_out}), got {len(values)}")
+    out = np.full(n_out, math.inf)
+    for j, value in enumerate(values):
+        if value is None:
+            continue
+        x = float(value)
+        if not (math.isfinite(x) and x > 0):
+            raise ValueError(f"limit: must be finite and > 0 [A] (None = no limit), got {x}")
+        out[j] = x
+    return out

@@ -41,6 +41,15 @@ class MachineError(ValueError):
     """A machine description that cannot be used; the message names the field path."""
 
 
+class _FieldError(ValueError):
+    """A section's check that names one of its fields: ``_describe`` adds ``field`` to the
+    section's path (``controllers[0].input_matrix: must be 2 x 2 ...``)."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(message)
+        self.field = field
+
+
 class _Section(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False, frozen=True)
 
@@ -90,6 +99,9 @@ MAX_ELEMENTS = 1000  # rotor elements after splitting (a dense eigenproblem of 4
 MAX_ITEMS = 1000  # entries of any list section
 MAX_BEARINGS = 32
 MAX_TF_ORDER = 12
+MAX_LAW_STATES = 64  # states of a state-space law
+# a control axis "bearing.axis": the bearing's name, then x or y
+AXIS_NAME = r"^[A-Za-z][A-Za-z0-9_]{0,31}\.[xy]$"
 # bearing names become file names (sensitivity_<name>.csv), topic labels (<name>.x) and
 # rerun entity paths: a plain identifier, no separators, dots, spaces or "..".
 BEARING_NAME = r"^[A-Za-z][A-Za-z0-9_]{0,31}$"
@@ -400,6 +412,84 @@ class Controller(_Section):
         return self
 
 
+Entry = Annotated[float, Field(ge=-COEFF_MAX, le=COEFF_MAX)]
+Matrix = Annotated[list[Annotated[list[Entry], Field(max_length=MAX_LAW_STATES)]],
+                   Field(max_length=MAX_LAW_STATES)]
+AxisName = Annotated[str, StringConstraints(pattern=AXIS_NAME)]
+
+
+def _shape(name: str, rows: list[list[float]], n_rows: int, n_cols: int,
+           meaning: str) -> None:
+    """A matrix given as a list of rows must be n_rows x n_cols."""
+    lengths = sorted({len(r) for r in rows})
+    if len(lengths) > 1:
+        raise _FieldError(name, f"rows of different lengths {lengths}")
+    if len(rows) != n_rows or (rows and lengths[0] != n_cols):
+        got = f"{len(rows)} x {lengths[0]}" if rows else "an empty matrix"
+        raise _FieldError(name, f"must be {n_rows} x {n_cols} ({meaning}), got {got}")
+
+
+class StateSpaceLaw(_Section):
+    """A continuous law ``w' = A w + B u``, ``y = C w + D u``: ``u`` the sensor voltages of
+    the law's inputs [V], ``y`` the amplifier commands of its outputs [V], ``A`` in 1/s.
+    ``A``, ``B`` and ``C`` may be left out together (a static gain ``D``)."""
+
+    A: Matrix = []
+    B: Matrix = []
+    C: Matrix = []
+    D: Matrix
+
+
+class ControlLaw(_Section):
+    """One entry of ``controllers``: a law from sensor signals to amplifier commands
+    (docs/machine_file.md, "Controllers"). Either SISO ``channels`` between an
+    ``input_matrix`` (channels x inputs) and an ``output_matrix`` (outputs x channels),
+    or a ``state_space``."""
+
+    name: str = Field(pattern=BEARING_NAME)
+    inputs: list[AxisName] = Field(min_length=1, max_length=2 * MAX_BEARINGS)
+    outputs: list[AxisName] = Field(min_length=1, max_length=2 * MAX_BEARINGS)
+    input_matrix: Matrix | None = None
+    channels: list[Controller] | None = Field(default=None, min_length=1,
+                                              max_length=MAX_LAW_STATES)
+    output_matrix: Matrix | None = None
+    state_space: StateSpaceLaw | None = None
+
+    @model_validator(mode="after")
+    def _one_form_of_the_right_shape(self) -> ControlLaw:
+        for key in ("inputs", "outputs"):
+            names = getattr(self, key)
+            twice = sorted({a for a in names if names.count(a) > 1})
+            if twice:
+                raise _FieldError(key, f"{twice} named more than once")
+        n_in, n_out = len(self.inputs), len(self.outputs)
+        channel_keys = ("input_matrix", "channels", "output_matrix")
+        given = [k for k in channel_keys if getattr(self, k) is not None]
+        if self.state_space is not None:
+            if given:
+                raise ValueError(f"give either state_space or {list(channel_keys)}, not both "
+                                 f"(got state_space and {given})")
+            ss = self.state_space
+            n = len(ss.A)
+            if n == 0 and (ss.B or ss.C):
+                raise _FieldError("state_space", "A is empty (a static gain D), so B and C "
+                                  "must be empty too")
+            _shape("state_space.A", ss.A, n, n, "states x states")
+            if n:
+                _shape("state_space.B", ss.B, n, n_in, "states x inputs")
+                _shape("state_space.C", ss.C, n_out, n, "outputs x states")
+            _shape("state_space.D", ss.D, n_out, n_in, "outputs x inputs")
+            return self
+        missing = [k for k in channel_keys if getattr(self, k) is None]
+        if missing:
+            raise ValueError(f"give state_space, or {list(channel_keys)} together (missing "
+                             f"{missing})")
+        n_ch = len(self.channels)
+        _shape("input_matrix", self.input_matrix, n_ch, n_in, "channels x inputs")
+        _shape("output_matrix", self.output_matrix, n_out, n_ch, "outputs x channels")
+        return self
+
+
 class MagneticBearing(_Section):
     name: str = Field(min_length=1, pattern=BEARING_NAME)
     actuator_node: StrictInt = Field(ge=0)
@@ -409,7 +499,7 @@ class MagneticBearing(_Section):
     actuator: Actuator
     sensor: Lag  # V/m, s
     amplifier: Lag  # A/V, s
-    controller: Controller
+    controller: Controller | None = None  # None: an entry of `controllers` drives it
     clearance: float | None = Field(default=None, ge=CLEARANCE[0],
                                     le=CLEARANCE[1])  # m, auxiliary bearing radial clearance
     # Two bearings on one rotor actuator node are refused unless this says why (e.g. a
@@ -467,6 +557,7 @@ class Machine(_Section):
     supports: list[Support] = Field(default=[], max_length=MAX_ITEMS)
     stator: Stator | None = None
     magnetic_bearings: list[MagneticBearing] = Field(default=[], max_length=MAX_BEARINGS)
+    controllers: list[ControlLaw] = Field(default=[], max_length=2 * MAX_BEARINGS)
     unbalance: list[Unbalance] = Field(default=[], max_length=MAX_ITEMS)
     static_loads: list[StaticLoad] = Field(default=[], max_length=MAX_ITEMS)
     gravity: StrictBool = False
@@ -534,11 +625,73 @@ class Machine(_Section):
                         f"{path}.{key}: stator node {index} does not exist "
                         f"(stator has {n_stator} nodes)"
                     )
+        self._every_axis_driven_once()
         for i, u in enumerate(self.unbalance):
             node(f"unbalance[{i}].node", u.node)
         for i, f in enumerate(self.static_loads):
             node(f"static_loads[{i}].node", f.node)
         return self
+
+    def _every_axis_driven_once(self) -> None:
+        """Each axis of every bearing is driven by exactly one law: its bearing's
+        ``controller`` or one entry of ``controllers``; every axis a law names exists."""
+        bearings = {b.name for b in self.magnetic_bearings}
+        driver: dict[str, str] = {}
+        for i, b in enumerate(self.magnetic_bearings):
+            if b.controller is not None:
+                for a in "xy":
+                    driver[f"{b.name}.{a}"] = f"magnetic_bearings[{i}].controller"
+        for i, law in enumerate(self.controllers):
+            path = f"controllers[{i}]"
+            if law.name in {c.name for c in self.controllers[:i]}:
+                raise ValueError(f"{path}.name: duplicate law name {law.name!r}")
+            for key in ("inputs", "outputs"):
+                for j, axis in enumerate(getattr(law, key)):
+                    if axis.split(".")[0] not in bearings:
+                        raise ValueError(f"{path}.{key}[{j}]: no bearing named "
+                                         f"{axis.split('.')[0]!r} (bearings: {sorted(bearings)})")
+            for j, axis in enumerate(law.outputs):
+                if axis in driver:
+                    raise ValueError(f"{path}.outputs[{j}]: axis {axis} is already driven by "
+                                     f"{driver[axis]}")
+                driver[axis] = path
+        self._laws_the_same_in_x_and_y()
+        undriven = [a for a in self.axis_names if a not in driver]
+        if undriven:
+            raise ValueError(f"magnetic_bearings: axes {undriven} are driven by no law (give "
+                             "the bearing a controller, or name them in the outputs of an "
+                             "entry of controllers)")
+
+    def _laws_the_same_in_x_and_y(self) -> None:
+        """Until the analyses take laws that differ in x and y, every law on x axes has a
+        twin on the same bearings' y axes with the same numbers (the complex-coordinate
+        model then holds the pair as one law on ``q = x + j y``)."""
+        def key(law: ControlLaw, axis: str) -> tuple:
+            bearings = tuple(a.split(".")[0] for a in law.inputs + law.outputs)
+            return (axis, len(law.inputs), bearings)
+
+        def numbers(law: ControlLaw) -> dict:
+            return law.model_dump(exclude={"name", "inputs", "outputs"})
+
+        by_key: dict[tuple, ControlLaw] = {}
+        for i, law in enumerate(self.controllers):
+            axes = {a[-1] for a in law.inputs + law.outputs}
+            if len(axes) > 1:
+                raise ValueError(
+                    f"controllers[{i}]: a law that mixes x and y axes (cross-axis feedback) is "
+                    "not supported yet; give one law on x axes and its twin on the y axes")
+            by_key[key(law, axes.pop())] = law
+        for i, law in enumerate(self.controllers):
+            axis = law.inputs[0][-1]
+            twin = by_key.get(key(law, "y" if axis == "x" else "x"))
+            if twin is None or numbers(twin) != numbers(law):
+                other = "y" if axis == "x" else "x"
+                why = ("has no twin" if twin is None
+                       else f"differs from its twin {twin.name!r}")
+                raise ValueError(
+                    f"controllers[{i}]: law {law.name!r} on the {axis} axes {why} on the "
+                    f"{other} axes of the same bearings; laws that differ in x and y are not "
+                    "supported yet (give the same law on both axes)")
 
     # --- construction ---------------------------------------------------------------------
 
@@ -609,7 +762,11 @@ def _describe(exc: ValidationError, prefix: str = "") -> str:
     """One line per problem: ``path: what was expected, got value``."""
     lines = []
     for err in exc.errors():
-        path = _path(((prefix,) if prefix else ()) + tuple(err["loc"]))
+        loc = ((prefix,) if prefix else ()) + tuple(err["loc"])
+        cause = err.get("ctx", {}).get("error")
+        if isinstance(cause, _FieldError):
+            loc += tuple(cause.field.split("."))
+        path = _path(loc)
         msg = err["msg"].removeprefix("Value error, ")
         kind = err["type"]
         if kind == "extra_forbidden":

@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .actuator import pair_force
+from .control_laws import machine_laws
 from .machine import Machine
 from .sampled import SampledPlant
 
@@ -52,6 +53,7 @@ __all__ = [
     "ZONE_LIMITS", "ACTUATOR_LAWS", "AUX_MAX_PENETRATION", "RUNAWAY_FACTOR",
     "RUNAWAY_GAP_SHARE", "RUNAWAY_ABSOLUTE", "runaway_bounds", "Twin", "BearingWatch",
     "clearance_zone", "rigid_offset_state", "speed_profile", "controller_settings",
+    "controller_laws",
 ]
 
 ACTUATOR_LAWS = ("linear", "nonlinear")
@@ -450,17 +452,15 @@ class Twin:
 
 
 def controller_settings(machine: Machine) -> list[dict]:
-    """Each bearing's controller, amplifier, sensor gain and current limit as plain dicts,
-    the shape :class:`amb_controller.channel.ControllerBank` takes (the controller core
-    never reads the machine file itself)."""
-    out = []
-    for b in machine.magnetic_bearings:
-        c = b.controller
-        out.append({
-            "name": b.name,
-            "pid": c.pid.model_dump() if c.pid else None,
-            "tf": c.tf.model_dump() if c.tf else None,
-            "amp_gain": b.amplifier.gain, "amp_tau": b.amplifier.tau,
-            "sensor_gain": b.sensor.gain, "max_current": b.actuator.max_current,
-        })
-    return out
+    """Each bearing's amplifier, sensor gain and current limit as plain dicts, the shape
+    :class:`amb_controller.channel.ControllerBank` takes (the controller core never reads
+    the machine file itself); the laws are :func:`controller_laws`."""
+    return [{"name": b.name, "amp_gain": b.amplifier.gain, "amp_tau": b.amplifier.tau,
+             "sensor_gain": b.sensor.gain, "max_current": b.actuator.max_current}
+            for b in machine.magnetic_bearings]
+
+
+def controller_laws(machine: Machine) -> list[dict]:
+    """The machine's laws (:func:`amb_model.control_laws.machine_laws`) as the plain
+    settings :class:`amb_controller.channel.ControllerBank` takes."""
+    return [law.settings() for law in machine_laws(machine)]

@@ -1,0 +1,70 @@
+"""A law of several inputs and outputs, realised from plain settings (no machine file).
+
+Settings (``amb_model.control_laws.Law.settings``)::
+
+    {"name": str, "inputs": [bearing index, ...], "outputs": [bearing index, ...],
+     "channels": [{"pid": {...} | None, "tf": {...} | None}, ...],
+     "input_matrix": [[...]],   # channels x inputs
+     "output_matrix": [[...]]}  # outputs x channels
+    or, instead of the last three, "state_space": {"A", "B", "C", "D"} (continuous)
+
+The law maps the inputs' sensor voltages [V] to the outputs' amplifier commands [V]. A
+bearing's own PID/TF law is the case of one input, one channel and one output with unit
+matrices, realised by the very same code.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as la
+
+from .laws import controller_tf, first_order_lag
+from .transfer_function import StateSpace
+
+__all__ = ["amplifier_bank", "law_state_space"]
+
+
+def _matrix(rows, n_rows: int, n_cols: int) -> np.ndarray:
+    m = np.asarray(rows, dtype=float).reshape(n_rows, n_cols)
+    if not np.all(np.isfinite(m)):
+        raise ValueError("law matrices: every entry must be finite")
+    return m
+
+
+def law_state_space(settings: dict) -> StateSpace:
+    """The law's continuous state space, inputs' sensor voltages [V] to outputs' amplifier
+    commands [V]. Channels: each realised in controllable canonical form (eq. 11-13), states
+    channel after channel; ``A = diag(A_k)``, ``B = diag(B_k) P``, ``C = Q diag(C_k)``,
+    ``D = Q diag(D_k) P`` with ``P`` the input and ``Q`` the output matrix."""
+    n_in, n_out = len(settings["inputs"]), len(settings["outputs"])
+    ss = settings.get("state_space")
+    if ss is not None:
+        n = len(ss["A"])
+        return StateSpace(_matrix(ss["A"], n, n), _matrix(ss["B"], n, n_in),
+                          _matrix(ss["C"], n_out, n), _matrix(ss["D"], n_out, n_in))
+    parts = []
+    for k, c in enumerate(settings["channels"]):
+        try:
+            parts.append(controller_tf(c.get("pid"), c.get("tf")).to_state_space())
+        except ValueError as exc:
+            raise ValueError(f"channels[{k}].{exc}") from exc
+    P = _matrix(settings["input_matrix"], len(parts), n_in)
+    Q = _matrix(settings["output_matrix"], n_out, len(parts))
+    A = la.block_diag(*[p.A for p in parts])
+    B = la.block_diag(*[p.B for p in parts])
+    C = la.block_diag(*[p.C for p in parts])
+    D = la.block_diag(*[p.D for p in parts])
+    return StateSpace(A, B @ P, Q @ C, Q @ D @ P)
+
+
+def amplifier_bank(amplifiers: list[tuple[float, float]]) -> StateSpace:
+    """The outputs' amplifiers ``gain / (tau s + 1)`` (eq. 9; gain [A/V], tau [s]) side by
+    side: amplifier commands [V] in, coil currents [A] out."""
+    parts = []
+    for j, (gain, tau) in enumerate(amplifiers):
+        try:
+            parts.append(first_order_lag(gain, tau).to_state_space())
+        except ValueError as exc:
+            raise ValueError(f"amplifier[{j}].{exc}") from exc
+    return StateSpace(la.block_diag(*[p.A for p in parts]), la.block_diag(*[p.B for p in parts]),
+                      la.block_diag(*[p.C for p in parts]), la.block_diag(*[p.D for p in parts]))

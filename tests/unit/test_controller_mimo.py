@@ -1,0 +1,114 @@
+"""Laws over several bearings in the controller core: the realisation of input matrix,
+channels and output matrix (or a state space), and the bank that steps them, against
+the same law written out by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from amb_controller.channel import ControllerBank
+from amb_controller.discrete import DiscreteController
+from amb_controller.laws import controller_tf
+from amb_controller.mimo import law_state_space
+
+DT = 2e-5
+PID = {"kc": 1.5, "ti": 0.1, "td": 7e-4, "tau_d": 8e-5}
+TILT = {"kc": 2.0, "ti": 0.1, "td": 6e-4, "tau_d": 8e-5}
+P = [[0.5, 0.5], [-0.5, 0.5]]
+Q = [[1.0, -1.0], [1.0, 1.0]]
+
+
+def cog(inputs=(0, 1), outputs=(0, 1), channels=({"pid": PID}, {"pid": TILT})) -> dict:
+    return {"name": "cog", "inputs": list(inputs), "outputs": list(outputs),
+            "channels": list(channels), "input_matrix": P, "output_matrix": Q}
+
+
+def bearings(n: int = 2, **extra) -> list[dict]:
+    return [{"name": f"B{j}", "amp_gain": 1.0 + 0.5 * j, "amp_tau": 6e-5, "sensor_gain": 1e4,
+             **extra} for j in range(n)]
+
+
+def test_the_law_is_the_output_matrix_times_the_channels_times_the_input_matrix():
+    law = law_state_space(cog())
+    s = 2j * np.pi * np.geomspace(1.0, 2e4, 25)
+    got = law.frequency_response(s)
+    Ct, Cr = controller_tf(PID, None)(s), controller_tf(TILT, None)(s)
+    ref = np.einsum("ij,fj,jk->fik", np.array(Q), np.column_stack([Ct, Cr]), np.array(P))
+    assert np.max(np.abs(got - ref) / np.abs(ref).max(axis=(1, 2))[:, None, None]) < 1e-12
+
+
+def test_a_state_space_law_is_taken_as_written():
+    ss = {"A": [[-100.0, 0.0], [1.0, -50.0]], "B": [[1.0, 0.0], [0.0, 2.0]],
+          "C": [[0.0, 3.0], [1.0, 0.0]], "D": [[0.5, 0.0], [0.0, 0.25]]}
+    law = law_state_space({"inputs": [0, 1], "outputs": [0, 1], "state_space": ss})
+    for k in "ABCD":
+        assert np.array_equal(getattr(law, k), np.array(ss[k]))
+
+
+def test_static_channels_give_the_matrices_exactly_on_every_axis():
+    """Pure gains (no integral, no derivative, amplifiers without lag): the currents are
+    ``ka Q diag(kc) P g y`` for x and y alike, whatever the bearing order of the law."""
+    b = [{**s, "amp_tau": 0.0} for s in bearings(3)]
+    law = cog(inputs=(2, 0), outputs=(1, 2), channels=({"pid": {"kc": 1.5}},
+                                                       {"pid": {"kc": 0.7}}))
+    own = {"name": "own", "inputs": [0], "outputs": [0], "channels": [{"pid": {"kc": 1.0}}],
+           "input_matrix": [[1.0]], "output_matrix": [[1.0]]}
+    bank = ControllerBank(b, DT, laws=[law, own])
+    y = np.random.default_rng(3).normal(0, 1e-5, (20, 6))
+    for yk in y:
+        u = bank.step(yk).reshape(3, 2)
+        v = 1e4 * yk.reshape(3, 2)  # (bearing, axis)
+        ref = np.zeros((3, 2))
+        ref[[1, 2]] = np.array(Q) @ np.diag([1.5, 0.7]) @ np.array(P) @ v[[2, 0]]
+        ref[0] = v[0]
+        ref *= np.array([s["amp_gain"] for s in b])[:, None]
+        assert np.allclose(u, ref, rtol=1e-13, atol=1e-15)
+
+
+def test_a_diagonal_mimo_law_is_two_bearing_laws():
+    """Unit matrices and two channels: each bearing's own PID, to round-off."""
+    eye = {"name": "diag", "inputs": [0, 1], "outputs": [0, 1],
+           "channels": [{"pid": PID}, {"pid": TILT}], "input_matrix": [[1.0, 0.0], [0.0, 1.0]],
+           "output_matrix": [[1.0, 0.0], [0.0, 1.0]]}
+    b = bearings(2)
+    mimo = ControllerBank(b, DT, laws=[eye])
+    own = ControllerBank([{**b[0], "pid": PID}, {**b[1], "pid": TILT}], DT)
+    y = np.random.default_rng(4).normal(0, 1e-5, (300, 4))
+    got = np.array([mimo.step(yk).copy() for yk in y])
+    ref = np.array([own.step(yk).copy() for yk in y])
+    assert np.max(np.abs(got - ref)) <= 1e-11 * np.abs(ref).max()
+
+
+def test_each_output_is_clipped_at_its_own_limit_and_the_law_holds_while_driven_out():
+    b = bearings(2)
+    b[0]["max_current"], b[1]["max_current"] = 0.5, 2.0
+    bank = ControllerBank(b, DT, laws=[cog()])
+    free = ControllerBank([{**s, "max_current": None} for s in b], DT, laws=[cog()])
+    y = np.tile([3e-4, 1e-4, 1e-4, 0.0], (400, 1))  # a large offset: the integrators run
+    u = np.array([bank.step(yk).copy() for yk in y]).reshape(-1, 2, 2)
+    unlimited = np.array([free.step(yk).copy() for yk in y]).reshape(-1, 2, 2)
+    assert np.abs(u[:, 0]).max() == pytest.approx(0.5) and np.abs(u[:, 1]).max() <= 2.0
+    assert np.abs(unlimited[:, 0]).max() > 0.5  # the limit did something
+    # clamping: the saturated axis's state held, so it is behind the unlimited law's
+    law, ref = bank.laws[0], free.laws[0]
+    assert np.abs(law.state[:, 0]).max() < np.abs(ref.state[:, 0]).max()
+
+
+@pytest.mark.parametrize(("laws", "message"), [
+    ([cog(outputs=(0, 0))], "cog.outputs: bearing 0 is already driven by cog"),
+    ([cog(inputs=(0, 1), outputs=(0, 1))] * 2, "already driven"),
+    ([cog(inputs=(0, 5))], r"cog.inputs: must be bearing indices 0..1, got \[0, 5\]"),
+    ([{**cog(), "outputs": [0], "output_matrix": [[1.0, -1.0]]}],
+     r"laws: bearings \[1\] are driven by no law"),
+])
+def test_a_bank_with_bad_wiring_says_what_is_wrong(laws, message):
+    with pytest.raises(ValueError, match=message):
+        ControllerBank(bearings(2), DT, laws=laws)
+
+
+def test_a_mimo_controller_checks_its_input_shape():
+    ctrl = DiscreteController.from_law(cog(), [(1.0, 6e-5)] * 2, DT, 2)
+    assert ctrl.step(np.zeros((2, 2))).shape == (2, 2)
+    with pytest.raises(ValueError, match=r"v: expected shape \(2, 2\), got \(4,\)"):
+        ctrl.step(np.zeros(4))

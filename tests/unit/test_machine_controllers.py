@@ -1,0 +1,143 @@
+"""The ``controllers`` section (docs/machine_file.md, "Controllers"): laws over several
+bearings, each axis driven by exactly one law, every mistake a MachineError naming its
+path; and the law description every consumer takes (amb_model.control_laws)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_machine import base
+
+from amb_model.control_laws import law_of, machine_laws
+from amb_model.machine import Machine, MachineError
+
+PID = {"pid": {"kc": 1.0, "ti": 0.05, "td": 1.5e-3, "tau_d": 1.5e-4}}
+
+
+def cog(axis: str, **changes) -> dict:
+    law = {"name": f"cog_{axis}", "inputs": [f"A.{axis}", f"B.{axis}"],
+           "outputs": [f"A.{axis}", f"B.{axis}"],
+           "input_matrix": [[0.5, 0.5], [-0.5, 0.5]],
+           "channels": [PID, {"pid": {"kc": 0.8, "ti": 0.05}}],
+           "output_matrix": [[1.0, -1.0], [1.0, 1.0]]}
+    law.update(changes)
+    return law
+
+
+def cog_machine() -> dict:
+    d = base()
+    for b in d["magnetic_bearings"]:
+        del b["controller"]
+    d["controllers"] = [cog("x"), cog("y")]
+    return d
+
+
+def edited(edit) -> dict:
+    d = cog_machine()
+    edit(d)
+    return d
+
+
+def both(**changes):
+    """The same change to the x law and its y twin."""
+    def edit(d):
+        for law in d["controllers"]:
+            law.update(changes)
+    return edit
+
+
+STATE_SPACE = {"A": [[-100.0]], "B": [[1.0, 1.0]], "C": [[5.0], [5.0]],
+               "D": [[1.0, 0.0], [0.0, 1.0]]}
+
+# (id, edit, path the message must name, what it must say)
+BAD = [
+    ("an axis driven twice", lambda d: d["magnetic_bearings"][0].update(controller=PID),
+     "controllers[0].outputs[0]", "axis A.x is already driven by "
+                                  "magnetic_bearings[0].controller"),
+    ("an axis driven by nothing", lambda d: d.update(controllers=[]),
+     "magnetic_bearings", "axes ['A.x', 'A.y', 'B.x', 'B.y'] are driven by no law"),
+    ("an unknown bearing",
+     lambda d: [law.update(inputs=[f"A.{a}", f"C.{a}"])
+                for law, a in zip(d["controllers"], "xy", strict=True)],
+     "controllers[0].inputs[1]", "no bearing named 'C'"),
+    ("an axis that is not x or y", lambda d: d["controllers"][0].update(inputs=["A.z", "B.x"]),
+     "controllers[0].inputs[0]", "should match pattern"),
+    ("an axis named twice", lambda d: d["controllers"][0].update(inputs=["A.x", "A.x"]),
+     "controllers[0].inputs", "['A.x'] named more than once"),
+    ("an input matrix of the wrong shape", both(input_matrix=[[0.5, 0.5]]),
+     "controllers[0].input_matrix", "must be 2 x 2 (channels x inputs), got 1 x 2"),
+    ("a ragged output matrix", both(output_matrix=[[1.0, -1.0], [1.0]]),
+     "controllers[0].output_matrix", "rows of different lengths [1, 2]"),
+    ("a non-finite matrix entry", both(input_matrix=[[0.5, float("nan")], [-0.5, 0.5]]),
+     "controllers[0].input_matrix[0][1]", "finite number"),
+    ("a huge matrix entry", both(output_matrix=[[1e31, -1.0], [1.0, 1.0]]),
+     "controllers[0].output_matrix[0][0]", "must be <= 1e+30"),
+    ("channels without their matrices", both(input_matrix=None),
+     "controllers[0]", "missing ['input_matrix']"),
+    ("a channel that is no law", both(channels=[PID, {}]),
+     "controllers[0].channels[1]", "give pid, tf or both"),
+    ("state space and channels both", both(state_space=STATE_SPACE),
+     "controllers[0]", "give either state_space or"),
+    ("a state space of the wrong shape",
+     lambda d: [law.update(input_matrix=None, channels=None, output_matrix=None,
+                           state_space={**STATE_SPACE, "B": [[1.0]]})
+                for law in d["controllers"]],
+     "controllers[0].state_space.B", "must be 1 x 2 (states x inputs), got 1 x 1"),
+    ("a static state space with B",
+     lambda d: [law.update(input_matrix=None, channels=None, output_matrix=None,
+                           state_space={"A": [], "B": [[1.0, 1.0]],
+                                        "D": [[1.0, 0.0], [0.0, 1.0]]})
+                for law in d["controllers"]],
+     "controllers[0].state_space", "A is empty (a static gain D)"),
+    ("a law without its y twin", lambda d: d["controllers"].pop(),
+     "controllers[0]", "law 'cog_x' on the x axes has no twin on the y axes"),
+    ("a y twin with other numbers",
+     lambda d: d["controllers"][1].update(output_matrix=[[1.0, -1.0], [1.0, 2.0]]),
+     "controllers[0]", "differs from its twin 'cog_y' on the y axes"),
+    ("a law mixing x and y", lambda d: d["controllers"][0].update(inputs=["A.x", "B.y"]),
+     "controllers[0]", "mixes x and y axes"),
+    ("a duplicate law name", lambda d: d["controllers"][1].update(name="cog_x"),
+     "controllers[1].name", "duplicate law name 'cog_x'"),
+    ("a law name with a dot", lambda d: d["controllers"][1].update(name="cog.y"),
+     "controllers[1].name", "should match pattern"),
+    ("no inputs", both(inputs=[]), "controllers[0].inputs", "at least 1 item"),
+]
+
+
+@pytest.mark.parametrize(("edit", "path", "expected"), [b[1:] for b in BAD],
+                         ids=[b[0] for b in BAD])
+def test_bad_controllers_raise_machine_error_naming_the_path_and_what_was_expected(edit, path,
+                                                                                   expected):
+    with pytest.raises(MachineError) as info:
+        Machine.from_dict(edited(edit))
+    message = str(info.value)
+    assert message.startswith(f"{path}:"), message
+    assert expected in message, message
+
+
+def test_a_bearing_without_a_controller_is_driven_by_the_controllers_entry():
+    m = Machine.from_dict(cog_machine())
+    assert m.magnetic_bearings[0].controller is None
+    laws = machine_laws(m)
+    assert [(w.name, w.inputs, w.outputs) for w in laws] == [("cog_x", (0, 1), (0, 1))]
+    assert law_of(m, "B") == laws[0]
+    assert np.array_equal(laws[0].settings()["input_matrix"], [[0.5, 0.5], [-0.5, 0.5]])
+
+
+def test_a_bearing_law_and_a_mimo_law_together_keep_bearing_order_first():
+    """Bearing A by its own PID, bearing B by a one-bearing state-space law."""
+    d = base()
+    del d["magnetic_bearings"][1]["controller"]
+    ss = {"A": [[-100.0]], "B": [[1.0]], "C": [[5.0]], "D": [[1.0]]}
+    d["controllers"] = [{"name": f"lead_{a}", "inputs": [f"B.{a}"], "outputs": [f"B.{a}"],
+                         "state_space": ss} for a in "xy"]
+    laws = machine_laws(Machine.from_dict(d))
+    assert [(w.name, w.inputs, w.outputs, w.siso) for w in laws] == [
+        ("A", (0,), (0,), True), ("lead_x", (1,), (1,), False)]
+    assert laws[1].settings()["state_space"]["C"] == [[5.0]]
+
+
+def test_a_machine_with_controllers_loads_back_from_its_dump(tmp_path):
+    m = Machine.from_dict(cog_machine())
+    again = Machine.from_dict(m.model_dump(exclude_unset=True))
+    assert again == m
