@@ -91,7 +91,7 @@ def test_each_output_is_clipped_at_its_own_limit_and_the_law_holds_while_driven_
     assert np.abs(u[:, 0]).max() == pytest.approx(0.5) and np.abs(u[:, 1]).max() <= 2.0
     assert np.abs(unlimited[:, 0]).max() > 0.5  # the limit did something
     # clamping: the saturated axis's state held, so it is behind the unlimited law's
-    law, ref = bank.laws[0], free.laws[0]
+    law, ref = bank.controller, free.controller
     assert np.abs(law.state[:, 0]).max() < np.abs(ref.state[:, 0]).max()
 
 

@@ -92,7 +92,8 @@ class SampledLoop:
         self.delay_steps = arguments.count("delay_steps", delay_steps)
         self.sensed = sensed_plant(machine)
         bank = machine_bank(machine, self.dt, method=method)
-        self.laws, self.wiring = bank.laws, bank.wiring
+        every = list(range(len(machine.magnetic_bearings)))
+        self.laws, self.wiring = [bank.controller], [(every, every)]  # the laws as one
 
     def matrix(self, speed: float) -> np.ndarray:
         """Closed-loop transition matrix over one sample at ``speed`` [rad/s]."""

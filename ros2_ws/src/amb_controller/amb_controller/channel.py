@@ -12,9 +12,10 @@ outputs as bearing indices); without them each bearing runs its own ``pid``/``tf
 At sample k the measured displacements ``y_k`` [m] (axis order ``A.x, A.y, B.x, ...``)
 are turned back into sensor voltages ``v_k = sensor_gain * y_k`` and each law (its
 inputs' voltages of that sample in, then the amplifiers of its outputs, discretised at the
-loop period, current limit with clamping anti-windup:
-:class:`~amb_controller.discrete.DiscreteController`) gives the coil currents of its
-outputs to hold over ``[k, k+1)``.
+loop period) gives the coil currents of its outputs to hold over ``[k, k+1)``. The laws
+are stepped as one block-diagonal system, one matrix product per sample, with the current
+limit and clamping anti-windup of each law on its own
+(:class:`~amb_controller.discrete.DiscreteController` with groups).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import math
 
 import numpy as np
 
-from .discrete import METHODS, DiscreteController
+from .discrete import METHODS, DiscreteController, combined, discrete_law
 
 __all__ = ["ControllerBank", "watchdog_expired", "bearing_settings_error"]
 
@@ -58,12 +59,6 @@ def own_laws(bearings: list[dict]) -> list[dict]:
     return laws
 
 
-def _rows(indices: list[int]) -> slice | np.ndarray:
-    """A run of consecutive bearings as a slice (a view of the voltages), else an index."""
-    first = indices[0]
-    if list(indices) == list(range(first, first + len(indices))):
-        return slice(first, first + len(indices))
-    return np.asarray(indices)
 
 
 def _check_wiring(laws: list[dict], n_bearings: int) -> None:
@@ -109,21 +104,23 @@ class ControllerBank:
         laws = own_laws(bearings) if laws is None else laws
         _check_wiring(laws, len(bearings))
         self.wiring = [(list(law["inputs"]), list(law["outputs"])) for law in laws]
-        self.laws = []
+        self.law_names = [law.get("name", "?") for law in laws]
+        discrete = []
         for law in laws:
             outs = [bearings[j] for j in law["outputs"]]
             try:
-                self.laws.append(DiscreteController.from_law(
-                    law, [(s["amp_gain"], s.get("amp_tau", 0.0)) for s in outs], dt, 2,
-                    method=method, limit=[s.get("max_current") for s in outs]))
+                discrete.append(discrete_law(
+                    law, [(s["amp_gain"], s.get("amp_tau", 0.0)) for s in outs], dt, method))
             except ValueError as exc:
                 raise ValueError(f"{law.get('name', '?')}.{exc}") from exc
-        self._rows = [(_rows(i), _rows(o)) for i, o in self.wiring]
+        # every law stepped as one system (one product per sample), each clamped on its own
+        system, groups = combined(discrete, self.wiring, len(bearings))
+        self.controller = DiscreteController(
+            system, 2, limit=[s.get("max_current") for s in bearings], groups=groups)
         self._gain = np.repeat([float(s["sensor_gain"]) for s in bearings], 2)
         self._out = np.zeros(len(self.names))
-        self._out2 = self._out.reshape(-1, 2)  # (bearing, axis) view
         self._v = np.empty(len(self.names))
-        self._v2 = self._v.reshape(-1, 2)
+        self._v2 = self._v.reshape(-1, 2)  # (bearing, axis) view
         self.gain_scale = gain_scale
         self.enabled = bool(enabled)
 
@@ -137,8 +134,7 @@ class ControllerBank:
 
     @gain_scale.setter
     def gain_scale(self, value: float) -> None:
-        for law in self.laws:
-            law.gain_scale = value  # validates (finite, >= 0)
+        self.controller.gain_scale = value  # validates (finite, >= 0)
         self._gain_scale = float(value)
 
     def enable(self, on: bool) -> None:
@@ -150,8 +146,7 @@ class ControllerBank:
         self.enabled = on
 
     def reset(self) -> None:
-        for law in self.laws:
-            law.reset()
+        self.controller.reset()
 
     def step(self, positions: np.ndarray) -> np.ndarray:
         """Measured displacements [m] per axis at sample k -> coil currents [A] per axis to
@@ -161,9 +156,7 @@ class ControllerBank:
             out[:] = 0.0
             return out
         np.multiply(positions, self._gain, out=self._v)
-        v, out2 = self._v2, self._out2
-        for law, (rows_in, rows_out) in zip(self.laws, self._rows, strict=True):
-            out2[rows_out] = law.step(v[rows_in])
+        out[:] = self.controller.step(self._v2).ravel()
         return out
 
     def zero(self) -> np.ndarray:

@@ -17,7 +17,8 @@ import scipy.linalg
 from .mimo import amplifier_bank, law_state_space
 from .transfer_function import StateSpace
 
-__all__ = ["METHODS", "DiscreteController", "DiscreteStateSpace", "discretise"]
+__all__ = ["METHODS", "DiscreteController", "DiscreteStateSpace", "combined",
+           "discrete_law", "discretise"]
 
 METHODS = ("tustin", "zoh")
 
@@ -104,6 +105,15 @@ def discretise(ss: StateSpace, dt: float, method: str = "tustin") -> DiscreteSta
     return DiscreteStateSpace(Ad, Bd, Cd, Dd, dt, method)
 
 
+def discrete_law(settings: dict, amplifiers: list[tuple[float, float]], dt: float,
+                 method: str = "tustin") -> DiscreteStateSpace:
+    """A law of plain settings (:mod:`amb_controller.mimo`) then the amplifiers of its
+    outputs (``(gain [A/V], tau [s])`` each, eq. 9), realised and discretised together with
+    sample time ``dt`` [s]: sensor voltages [V] in, coil currents [A] out."""
+    law = law_state_space(settings).series(amplifier_bank(amplifiers))
+    return discretise(law, dt, method)
+
+
 class DiscreteController:
     """Runs one discretised law on ``n_axes`` independent axes at once (x and y of the
     bearings it serves), SISO or MIMO.
@@ -131,6 +141,10 @@ class DiscreteController:
     A SISO law steps ``v`` of shape ``(n_axes,)`` and returns ``(n_axes,)``; a law of
     ``n_in`` inputs and ``n_out`` outputs steps ``(n_in, n_axes)`` and returns
     ``(n_out, n_axes)`` (a SISO law takes ``(1, n_axes)`` too).
+
+    ``groups``: several independent laws stepped as one (block-diagonal ``A``), each a
+    ``(state rows, output rows)`` pair; clamping then holds only the states of the law
+    whose output saturates. None: one law.
     """
 
     def __init__(
@@ -140,6 +154,7 @@ class DiscreteController:
         limit: float | list[float | None] | None = None,
         gain_scale: float = 1.0,
         anti_windup: bool = True,
+        groups: list[tuple[slice, list[int]]] | None = None,
     ) -> None:
         if any(np.iscomplexobj(getattr(law, k)) for k in "ABCD"):
             raise ValueError("law: matrices must be real")
@@ -170,6 +185,7 @@ class DiscreteController:
         self._shape = (self.n_axes,) if self.siso else (n_in, self.n_axes)
         self._shape2 = (n_in, self.n_axes)
         self._lim = float(self._limits.min())  # below it no output saturates
+        self._groups = [(slice(0, n), list(range(n_out)))] if groups is None else list(groups)
 
     @classmethod
     def from_law(
@@ -185,8 +201,8 @@ class DiscreteController:
         """A law of plain settings (:mod:`amb_controller.mimo`) then the amplifiers of its
         outputs (``(gain [A/V], tau [s])`` each, eq. 9), realised and discretised together
         with sample time ``dt`` [s]: sensor voltages in, coil currents out."""
-        law = law_state_space(settings).series(amplifier_bank(amplifiers))
-        return cls(discretise(law, dt, method), n_axes, limit=limit, anti_windup=anti_windup)
+        return cls(discrete_law(settings, amplifiers, dt, method), n_axes, limit=limit,
+                   anti_windup=anti_windup)
 
     @classmethod
     def from_settings(
@@ -257,16 +273,40 @@ class DiscreteController:
             return u[0] if flat else u
         lim = self._limits[:, None]
         if self.anti_windup:
-            # Clamping: hold the axes with an output saturated and driven further out.
+            # Clamping: hold the axes of a law with an output saturated and driven further
+            # out (the other laws, and that law's other axes, update).
             np.subtract(w[n_out:], z[:n], out=self._dx)
-            moving_out = np.sign(u) * (self._C @ self._dx) > 0
-            hold = ((np.abs(u) > lim) & moving_out).any(axis=0)
-            np.copyto(z[:n], w[n_out:], where=~hold)
+            driven_out = (np.abs(u) > lim) & (np.sign(u) * (self._C @ self._dx) > 0)
+            for rows, outs in self._groups:
+                hold = driven_out[outs].any(axis=0)
+                np.copyto(z[rows], w[n_out:][rows], where=~hold)
         else:
             z[:n] = w[n_out:]
         np.minimum(u, lim, out=u)
         np.maximum(u, -lim, out=u)
         return u[0] if flat else u
+
+
+def combined(laws: list[DiscreteStateSpace], wiring: list[tuple[list[int], list[int]]],
+             n_signals: int) -> tuple[DiscreteStateSpace, list[tuple[slice, list[int]]]]:
+    """Several discrete laws as one system over ``n_signals`` inputs and outputs: law k
+    reads the inputs ``wiring[k][0]`` and drives the outputs ``wiring[k][1]``; states law
+    after law. Returns the system and its groups (:class:`DiscreteController`)."""
+    n = sum(law.n_states for law in laws)
+    A, B = np.zeros((n, n)), np.zeros((n, n_signals))
+    C, D = np.zeros((n_signals, n)), np.zeros((n_signals, n_signals))
+    groups, r = [], 0
+    for law, (ins, outs) in zip(laws, wiring, strict=True):
+        k = law.n_states
+        rows = slice(r, r + k)
+        A[rows, rows] = law.A
+        B[rows, ins] = law.B
+        C[np.ix_(outs, range(r, r + k))] = law.C
+        D[np.ix_(outs, ins)] = law.D
+        groups.append((rows, list(outs)))
+        r += k
+    dt, method = laws[0].dt, laws[0].method
+    return DiscreteStateSpace(A, B, C, D, dt, method), groups
 
 
 def _limits(limit, n_out: int) -> np.ndarray:
