@@ -1,17 +1,18 @@
-# The rig of rig_two_bearing.yaml under translation/tilt ("centre of gravity") control:
-# one law per axis over both bearings instead of a PID per bearing. The sensors' mean is
-# the rotor's translation at mid-span, their half difference its tilt times half the
-# sensor span (the rig is symmetric about the disk); each has its own PID channel, and
-# the output matrix turns the two channel outputs back into commands of the two
-# amplifiers. With the same PID in both channels the law is exactly the per-bearing PID
-# of rig_two_bearing.yaml (Q P = I).
+# The rig of rig_two_bearing.yaml under translation/tilt ("centre of gravity") control,
+# with gravity-biased actuators: one law per axis over both bearings instead of a PID per
+# bearing, and a bias current of 3.0 A in y (2.5 A in x), so the y axis has another ki and
+# ks than x (the model of q and conj(q)). The sensors' mean is the rotor's translation at
+# mid-span, their half difference its tilt times half the sensor span (the rig is
+# symmetric about the disk); each has its own PID channel, and the output matrix turns
+# the two channel outputs back into commands of the two amplifiers. With the same PID in
+# both channels the law is exactly the per-bearing PID of rig_two_bearing.yaml (Q P = I).
 #
 # Tuned apart: a softer translation channel with more lead (kc 1.5, td 0.7 ms) and a
-# stiffer tilt channel (kc 2.0). At rest the cylindrical mode whirls at 79.6 Hz with
-# damping ratio 0.22 (87.3 Hz, 0.18 under the per-bearing PID) and the conical mode at
-# 178.7 Hz with 0.40 (159.4 Hz, 0.38); stable 0..20 000 rpm and in the sampled loop at
-# twin.dt; sensitivity peak 3.30 (zone B) at both bearings. SI units
-# (docs/machine_file.md, "Controllers").
+# stiffer tilt channel (kc 2.0). At rest the cylindrical mode whirls at 79.6 Hz in x and
+# 81.2 Hz in y with damping ratios 0.22 and 0.25 (87.3 Hz, 0.18 for the per-bearing PID
+# of rig_two_bearing.yaml), the conical mode at 178.7 and 188.1 Hz with 0.40 and 0.46
+# (159.4 Hz, 0.38); stable 0..20 000 rpm and in the sampled loop at twin.dt; sensitivity
+# peak 3.30 in x and 3.36 in y (zone B). SI units (docs/machine_file.md, "Controllers").
 name: rig_cog_control
 materials:
   steel: {E: 2.11e11, nu: 0.3, rho: 7810}
@@ -32,14 +33,18 @@ magnetic_bearings:
   - name: A
     actuator_node: 2
     sensor_node: 1
-    actuator: {K: 3.04e-6, i0: 2.5, c: 4.5e-4, max_current: 3.0}
+    actuator:                                              # biased harder in y (gravity)
+      x: {K: 3.04e-6, i0: 2.5, c: 4.5e-4, max_current: 3.0}  # ki 150 N/A, ks 8.3e5 N/m
+      y: {K: 3.04e-6, i0: 3.0, c: 4.5e-4, max_current: 3.0}  # ki 180 N/A, ks 1.2e6 N/m
     sensor: {gain: 1.0e4, tau: 2.0e-5}                     # 10 V/mm, 8 kHz
     amplifier: {gain: 1.0, tau: 6.0e-5}                     # 1 A/V, 2.7 kHz
     clearance: 2.5e-4
   - name: B
     actuator_node: 10
     sensor_node: 11
-    actuator: {K: 3.04e-6, i0: 2.5, c: 4.5e-4, max_current: 3.0}
+    actuator:                                              # biased harder in y (gravity)
+      x: {K: 3.04e-6, i0: 2.5, c: 4.5e-4, max_current: 3.0}  # ki 150 N/A, ks 8.3e5 N/m
+      y: {K: 3.04e-6, i0: 3.0, c: 4.5e-4, max_current: 3.0}  # ki 180 N/A, ks 1.2e6 N/m
     sensor: {gain: 1.0e4, tau: 2.0e-5}
     amplifier: {gain: 1.0, tau: 6.0e-5}
     clearance: 2.5e-4

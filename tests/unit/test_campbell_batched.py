@@ -13,10 +13,14 @@ from scipy.optimize import linear_sum_assignment
 import amb_analysis as aa
 from amb_analysis import tracking
 from amb_model.machine import Machine
+from amb_model.plant import anisotropic_parts
 
 ROOT = Path(__file__).resolve().parents[2]
-MACHINE_FILES = sorted((ROOT / "config" / "machines").glob("*.yaml")) + [
+# the batched tracking of the complex-coordinate model: every machine file the same in x
+# and y (one that differs is tracked on [q, conj(q)]: test_anisotropic_supports)
+MACHINE_FILES = [p for p in sorted((ROOT / "config" / "machines").glob("*.yaml")) + [
     ROOT / "tests" / "integration" / "twin_machine.yaml"]
+    if not anisotropic_parts(Machine.from_yaml(p))]
 RPM = np.pi / 30
 
 

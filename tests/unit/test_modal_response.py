@@ -15,10 +15,14 @@ import scipy.linalg as la
 import amb_analysis as aa
 from amb_analysis import modal_response
 from amb_model.machine import Machine
+from amb_model.plant import anisotropic_parts
 
 ROOT = Path(__file__).resolve().parents[2]
-MACHINE_FILES = sorted((ROOT / "config" / "machines").glob("*.yaml")) + [
+# the modal method is that of the complex-coordinate model: every machine file the same in
+# x and y (one that differs is solved directly: test_anisotropic_*, test_per_axis_*)
+MACHINE_FILES = [p for p in sorted((ROOT / "config" / "machines").glob("*.yaml")) + [
     ROOT / "tests" / "integration" / "twin_machine.yaml"]
+    if not anisotropic_parts(Machine.from_yaml(p))]
 RPM = np.pi / 30
 RTOL = 1e-9
 

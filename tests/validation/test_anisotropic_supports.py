@@ -92,9 +92,9 @@ INJECTIONS: list[tuple[np.ndarray, np.ndarray]] = []  # per bearing and axis, la
 
 def real_xy_closed_loop(machine: Machine, speed: float):
     """The closed loop written in real x/y coordinates from the same pieces: every
-    bearing's negative stiffness in both directions, its x current driving the x forces
-    and its y current the y forces, and one real SISO chain (sensor, law, amplifier) per
-    axis. Returns ``(A, force_input, displacement_output, model)``: the state matrix,
+    bearing's negative stiffness in both directions (ks of each axis), its x current
+    driving the x forces with ki of x and its y current the y forces with ki of y, and
+    one real SISO chain (sensor, law, amplifier) per axis. Returns ``(A, force_input, displacement_output, model)``: the state matrix,
     the map from nodal forces ``[f_u, f_v]`` to the state derivative, and the map from
     the state to the DOFs ``[u, v]``."""
     from amb_controller.laws import controller_tf, first_order_lag
@@ -104,10 +104,9 @@ def real_xy_closed_loop(machine: Machine, speed: float):
     n = model.n_dofs
     elements = bearing_elements(machine, model)
     INJECTIONS.clear()
-    for e in elements:
-        Ku = e.negative_stiffness(n).toarray()
-        KK[:n, :n] += Ku
-        KK[n:, n:] += Ku
+    for e in elements:  # each axis with its own ks (an actuator may differ in x and y)
+        KK[:n, :n] += e.negative_stiffness(n, e.ks_axes[0]).toarray()
+        KK[n:, n:] += e.negative_stiffness(n, e.ks_axes[1]).toarray()
     chains = []  # (sensor row over [u, v], force column over [u, v], SISO blocks)
     for e, b in zip(elements, machine.magnetic_bearings, strict=True):
         c = b.controller
@@ -118,7 +117,7 @@ def real_xy_closed_loop(machine: Machine, speed: float):
         for axis in (0, 1):
             row, col = np.zeros(2 * n), np.zeros(2 * n)
             row[axis * n:(axis + 1) * n] = e.sensor_row(n)
-            col[axis * n:(axis + 1) * n] = e.force_per_current(n)
+            col[axis * n:(axis + 1) * n] = e.force_per_current(n, e.ki_axes[axis])
             chains.append((row, col, loop))
     n2 = 2 * n
     sizes = [sum(block.n_states for block in c[2]) for c in chains]
@@ -269,7 +268,8 @@ def test_the_reduced_model_keeps_the_books_values_within_its_tolerance():
 
 def test_an_analysis_that_cannot_take_anisotropy_yet_says_so_naming_the_supports():
     m = rig_with_a_seal()
-    with pytest.raises(MachineError, match=r"^supports\[0\]: supports that differ in x and y"):
+    with pytest.raises(MachineError,
+                       match=r"^supports\[0\]: supports or actuators that differ in x and y"):
         aa.mode_shapes(m, 0.0)
     with pytest.raises(MachineError, match=r"the modal convergence study do not yet"):
         aa.compliance(m, np.linspace(1.0, 100.0, 5))

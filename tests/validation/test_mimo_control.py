@@ -10,7 +10,9 @@ References:
 - a state-space law written by hand for a PID gives the PID's roots; the root locus scales
   every channel like the gain;
 - the sampled MIMO loop tends to the continuous one as dt -> 0, and the offline twin (the
-  cores the nodes run) follows the sampled-loop matrix sample for sample.
+  cores the nodes run) follows the sampled-loop matrix sample for sample, on the rig of
+  ``config/machines/rig_cog_control.yaml`` (gravity-biased actuators: the model of
+  ``[q, conj(q)]``).
 
 Derivation (rigid rotor, mass m, transverse inertia It and polar inertia Ip about the
 centre, bearings at z = -a and +a, sensor at the actuator; complex coordinates
@@ -141,12 +143,16 @@ def rig_dict() -> dict:
 
 
 def test_the_same_pid_in_both_channels_is_the_per_bearing_pid():
+    """With the per-bearing rig's actuators (the same in x and y) and its PID in both
+    channels."""
     d = rig_dict()
-    pid = Machine.from_yaml(PER_BEARING_RIG).magnetic_bearings[0].controller.pid.model_dump()
+    per_bearing = Machine.from_yaml(PER_BEARING_RIG)
+    pid = per_bearing.magnetic_bearings[0].controller.pid.model_dump()
     for law in d["controllers"]:
         law["channels"] = [{"pid": pid}, {"pid": pid}]
+    for b, ref in zip(d["magnetic_bearings"], per_bearing.magnetic_bearings, strict=True):
+        b["actuator"] = ref.actuator.model_dump()
     same = Machine.from_dict(d)
-    per_bearing = Machine.from_yaml(PER_BEARING_RIG)
     for speed in (0.0, 1200.0):
         got, ref = aa.eigenvalues(same, speed), aa.eigenvalues(per_bearing, speed)
         assert matched_error(got, ref) < 1e-11  # measured 4e-14
@@ -180,8 +186,10 @@ def test_the_root_locus_scales_every_channel_of_a_mimo_law():
             ch["pid"]["kc"] *= 0.7
     scaled = Machine.from_dict(d)
     locus = aa.root_locus(cog, 0.0, [0.7, 1.0])
-    assert matched_error(locus.eigenvalues[0], aa.eigenvalues(scaled, 0.0)) < 1e-9
-    assert matched_error(locus.eigenvalues[1], aa.eigenvalues(cog, 0.0)) < 1e-9
+    # the actuators differ in x and y: the locus keeps each oscillating mode once (Im s > 0)
+    for got, machine in zip(locus.eigenvalues, (scaled, cog), strict=True):
+        want = aa.eigenvalues(machine, 0.0)
+        assert matched_error(got[got.imag > 1.0], want[want.imag > 1.0]) < 1e-9
 
 
 def test_the_sampled_mimo_loop_tends_to_the_continuous_loop_as_dt_goes_to_zero():
@@ -207,10 +215,12 @@ def test_the_offline_twin_with_a_mimo_law_follows_the_sampled_loop_matrix():
     dt, steps, offset = 2e-5, 400, 2e-5 - 1e-5j
     sim = simulate(m, dt, steps, initial_offset=offset)
     loop = SampledLoop(m, dt)
-    T = loop.matrix(0.0)
+    T = loop.matrix(0.0)  # of [state, conj(state)]: the actuators differ in x and y
+    n = T.shape[0] // 2
     plant = SampledPlant(m, dt)
-    z = np.zeros(T.shape[0], dtype=complex)
-    z[:plant.x.size] = rigid_offset_state(plant, offset)
+    x0 = np.zeros(n, dtype=complex)
+    x0[:plant.x.size] = rigid_offset_state(plant, offset)
+    z = np.concatenate([x0, x0.conj()])
     gain = np.array([b.sensor.gain for b in m.magnetic_bearings])
     Cv = loop.sensed.C_voltage / gain[:, None]  # what the twin reports: metres at the sensor
     ref = []
@@ -229,5 +239,7 @@ def test_the_cog_rig_is_stable_where_its_file_says():
     speeds = np.linspace(0.0, 20000 * np.pi / 30, 9)
     assert max(aa.eigenvalues(m, w).real.max() for w in speeds) < 0
     assert aa.discrete_eigenvalues(m, 0.0, m.twin.dt).real.max() < 0
-    s = aa.sensitivity(m, "A", np.geomspace(1.0, 5000.0, 2000))
-    assert s.zone == "B" and s.peak == pytest.approx(3.30, abs=0.01)
+    f = np.geomspace(1.0, 5000.0, 2000)
+    for axis, peak in (("x", 3.30), ("y", 3.36)):
+        s = aa.sensitivity(m, "A", f, axis=axis)
+        assert s.zone == "B" and s.peak == pytest.approx(peak, abs=0.01)

@@ -332,9 +332,11 @@ def _anisotropic_sweep(loop, speeds: np.ndarray, progress, workers):
 
 
 def _track_doubled(loop, A0: np.ndarray, A1: np.ndarray, params: np.ndarray, progress,
-                   workers):
-    """The modes of ``[zeta, conj(zeta)]`` for ``A0 + p A1`` (the loop's own ``A_conj``,
-    which depends on neither speed nor gain), tracked over ``params`` with the states
+                   workers, A_conj0: np.ndarray | None = None,
+                   A_conj1: np.ndarray | None = None):
+    """The modes of ``[zeta, conj(zeta)]`` for ``A0 + p A1`` with ``A_conj0 + p A_conj1``
+    (default the loop's own ``A_conj``, which does not depend on speed), tracked over
+    ``params`` with the states
     reordered (modal velocities of both halves, then the displacements of both, then the
     loop states of both), so the correlation sees the whole orbit. Every oscillating mode
     appears there twice, as ``s`` and ``conj(s)``; the column with ``Im s > 0`` is kept,
@@ -344,8 +346,10 @@ def _track_doubled(loop, A0: np.ndarray, A1: np.ndarray, params: np.ndarray, pro
     kinds, backward share), columns numbered by :func:`mode_order` at the first point."""
     n, nv = loop.n_states, loop.plant.n_modes
     Z = np.zeros((n, n), dtype=complex)
-    D0 = np.block([[A0, loop.A_conj], [loop.A_conj.conj(), A0.conj()]])
-    D1 = np.block([[A1, Z], [Z, A1.conj()]])
+    Ac0 = loop.A_conj if A_conj0 is None else A_conj0
+    Ac1 = Z if A_conj1 is None else A_conj1
+    D0 = np.block([[A0, Ac0], [Ac0.conj(), A0.conj()]])
+    D1 = np.block([[A1, Ac1], [Ac1.conj(), A1.conj()]])
     half = np.arange(n)
     order = np.concatenate([half[:nv], n + half[:nv], half[nv:2 * nv], n + half[nv:2 * nv],
                             half[2 * nv:], n + half[2 * nv:]])
@@ -399,9 +403,10 @@ def root_locus(machine: Machine, speed: float, gains, progress=None,
     one = closed_loop(machine, gain=1.0, anisotropic=True)
     zero = with_gain(one, 0.0)
     base = zero.A(speed)
-    if one.A_conj is not None:  # supports that differ in x and y
+    if one.A_conj is not None:  # supports or actuators that differ in x and y
+        # an actuator's ki_minus puts the loop gain into A_conj too: affine in the factor
         eig, _, kinds, back = _track_doubled(one, base, one.A(speed) - base, gains, progress,
-                                             workers)
+                                             workers, zero.A_conj, one.A_conj - zero.A_conj)
         order = mode_order(_at_unity(gains, eig))
         return RootLocus(gains, eig[:, order], tuple(kinds[j] for j in order), float(speed),
                          machine.name, back[:, order])

@@ -137,7 +137,11 @@ class ClosedLoop:
     laws: tuple[LawLoop, ...]
     gain: float
     scaling: np.ndarray  # zeta = scaling * zeta': the diagonal balancing of the states
-    A_conj: np.ndarray | None = None  # zeta' gains A_conj conj(zeta): anisotropic supports
+    # zeta' gains A_conj conj(zeta): supports or actuators that differ in x and y (with an
+    # actuator's ki_minus this term carries the loop gain)
+    A_conj: np.ndarray | None = None
+    # (n, n_bearings): zeta' gains B_disturbance_conj conj(d) (an actuator's ki_minus)
+    B_disturbance_conj: np.ndarray | None = None
 
     @property
     def n_states(self) -> int:
@@ -225,10 +229,15 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], laws: list[LawLoop],
         _, (scaling, _) = la.matrix_balance(A0, permute=False, separate=True)
     d = scaling
     left, right = 1.0 / d[:, None], d[None, :]
-    A_conj = None
+    A_conj = Bd_conj = None
     if plant.A_conj is not None:
         A_conj = np.zeros((n, n), dtype=complex)
         A_conj[ip, ip] = plant.A_conj
+        if plant.B_current_conj is not None:  # ki_minus conj(i_c): the current's conj term
+            A_conj[ip] += plant.B_current_conj @ i_c.conj()
+            Bd_conj = np.zeros((n, len(loops)), dtype=complex)
+            Bd_conj[ip] = plant.B_current_conj @ amp.D
+            Bd_conj = Bd_conj * left
         A_conj = A_conj * left * right
 
     return ClosedLoop(
@@ -247,6 +256,7 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], laws: list[LawLoop],
         gain=gain,
         scaling=d,
         A_conj=A_conj,
+        B_disturbance_conj=Bd_conj,
     )
 
 

@@ -34,7 +34,7 @@ RPM_PER_RAD_S = 30.0 / np.pi
 
 def bearing_stiffness(bearing: MagneticBearing, s) -> np.ndarray:
     """K_eq(s) = ki Ga(s) C(s) Gs(s) - ks [N/m] of one bearing (collocated), s [1/s]."""
-    ki, ks = bearing.actuator.coefficients
+    ki, ks = bearing.axis_coefficients[0]  # the map refuses actuators that differ in x, y
     ctrl = bearing.controller
     if ctrl is None:
         raise MachineError(f"critical speed map: bearing {bearing.name} is driven by an entry "
@@ -147,10 +147,12 @@ def critical_speed_map(machine: Machine, stiffness, n_modes: int = 4,
     n_modes = arguments.count("n_modes", n_modes, minimum=1)
     model = assemble(machine)
     coupled = [f"supports[{i}]" for i, s in enumerate(machine.supports) if not s.isotropic]
+    coupled += [f"magnetic_bearings[{i}].actuator" for i, b in enumerate(machine.magnetic_bearings)
+                if not b.actuator_isotropic]
     if coupled:  # K holds only the average stiffness of such a support
         raise MachineError(f"{', '.join(coupled)}: the critical speed map takes supports "
-                           "that are the same in x and y and uncoupled only (it is a map of "
-                           "undamped synchronous modes of the symmetric stiffness)")
+                           "and actuators that are the same in x and y and uncoupled only (it "
+                           "is a map of undamped synchronous modes of the symmetric stiffness)")
     M, K, G = (x.toarray() for x in (model.M, model.K, model.G))
     S = _spring_matrix(machine, model.n_dofs, model.n_rotor_nodes)
     B = M - G

@@ -174,6 +174,13 @@ def _figure_html(caption: str, data: str) -> str:
             f"<figcaption>{html.escape(caption)}</figcaption></figure>")
 
 
+def _per_axis(coefficients) -> list[str]:
+    """ki and ks of a bearing: one value, or "x / y" when they differ by axis."""
+    (kix, ksx), (kiy, ksy) = coefficients
+    return [f"{a:.4g}" if a == b else f"{a:.4g} / {b:.4g} (x / y)"
+            for a, b in ((kix, kiy), (ksx, ksy))]
+
+
 def _table_html(header: list[str], rows: list[list[Any]], classes=None) -> str:
     head = "".join(f"<th>{html.escape(str(h))}</th>" for h in header)
     body = []
@@ -242,7 +249,7 @@ def render_html(rep: DesignReport) -> str:
         _table_html(["bearing", "actuator node", "sensor node", "ki [N/A]", "ks [N/m]",
                      "aux. clearance [µm]"],
                     [[b.name, b.actuator_node, b.sensor_node,
-                      f"{b.actuator.coefficients[0]:.4g}", f"{b.actuator.coefficients[1]:.4g}",
+                      *_per_axis(b.axis_coefficients),
                       _fmt(b.clearance * 1e6 if b.clearance else None, ".0f")]
                      for b in m.magnetic_bearings])]
     c = rep.campbell

@@ -317,7 +317,8 @@ def _anisotropic_unbalance(machine: Machine, loop, speeds: np.ndarray, nodes, b:
     ``[0, conj(b)] e^{-j Omega t}`` gives the conjugate answer). ``Z+`` is read from the
     ``zeta`` half, ``Z-`` is the conjugate of what the ``conj(zeta)`` half reads."""
     if method == "modal":
-        raise ValueError("method: 'modal' is not available with anisotropic supports (the "
+        raise ValueError("method: 'modal' is not available with supports or actuators that "
+                         "differ in x and y (the "
                          "response is solved directly at each speed); use 'auto' or 'direct'")
     n = loop.n_states
     eye = np.eye(2 * n)

@@ -104,11 +104,11 @@ def _real_form(A: np.ndarray, A_conj: np.ndarray | None = None) -> np.ndarray:
 
 def sensitivity_axes(machine: Machine) -> tuple[str, ...]:
     """The axes whose sensitivity differs: ``("x",)`` for a machine the same in every
-    direction (y is x turned by 90 degrees), ``("x", "y")`` with supports that differ in
-    x and y."""
-    from amb_model.plant import anisotropic_supports
+    direction (y is x turned by 90 degrees), ``("x", "y")`` with supports or actuators
+    that differ in x and y."""
+    from amb_model.plant import anisotropic_parts
 
-    return ("x", "y") if anisotropic_supports(machine) else ("x",)
+    return ("x", "y") if anisotropic_parts(machine) else ("x",)
 
 
 def sensitivity(
@@ -137,7 +137,8 @@ def sensitivity(
     speed = arguments.value("speed", speed)
     loop = closed_loop(machine, anisotropic=True)
     if loop.A_conj is not None and method == "modal":
-        raise ValueError("method: 'modal' is not available with anisotropic supports (the "
+        raise ValueError("method: 'modal' is not available with supports or actuators that "
+                         "differ in x and y (the "
                          "sensitivity is solved directly at each frequency); use 'auto' or "
                          "'direct'")
     j = names.index(bearing)
@@ -150,6 +151,10 @@ def sensitivity(
     else:  # d = j d_y; read Im(v_c)
         B = np.concatenate([-b.imag, b.real])
         C = np.concatenate([c.imag, c.real])
+    if loop.B_disturbance_conj is not None:  # an actuator's ki_minus: + bc conj(d)
+        bc = loop.B_disturbance_conj[:, j]
+        B = B + (np.concatenate([bc.real, bc.imag]) if axis == "x"
+                 else np.concatenate([bc.imag, -bc.real]))
     eye = np.eye(A.shape[0])
 
     def S_direct(freq: float) -> complex:

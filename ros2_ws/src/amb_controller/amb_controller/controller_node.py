@@ -7,7 +7,8 @@ sample answered). ``~/enable`` (std_srvs/SetBool) levitates or drops. Parameters
 it), ``dt`` (loop period the laws are discretised at [s]; 0 = the machine file's
 ``twin.dt``), ``method`` (tustin | zoh), ``gain_scale`` (live), ``enabled``,
 ``watchdog_timeout`` [s]: no sensor sample for that long resets the laws, sends zero
-current once and reports ERROR on ``/diagnostics`` until samples return;
+current once (stamped with the controller's own clock: it answers no sample) and reports
+ERROR on ``/diagnostics`` until samples return (``watchdog_trips`` counts the trips);
 ``allow_unstable``: run a law whose sampled loop at dt is unstable (refused otherwise).
 A bad value is refused with its reason and the node keeps what it had.
 
@@ -156,6 +157,7 @@ class ControllerNode(Node):
         self.error = ""
         self._last_sample: float | None = None
         self._tripped = False
+        self.watchdog_trips = 0  # times the watchdog tripped since start
         try:
             if problems:
                 raise ValueError(problems[0])
@@ -212,8 +214,8 @@ class ControllerNode(Node):
         self._clearance = np.array([b.clearance if b.clearance is not None else np.inf
                                     for b in machine.magnetic_bearings])
         self._bound = runaway_bounds(machine)
-        self._limit = np.repeat([b.actuator.max_current or np.inf
-                                 for b in machine.magnetic_bearings], 2)
+        self._limit = np.array([lim or np.inf for b in machine.magnetic_bearings
+                                for lim in b.axis_max_current])
         self._peak = np.zeros(nb)  # max |y| per bearing since the last status [m]
         self._saturated = 0  # samples with a current at the limit since the last status
         self._saturated_total = 0
@@ -366,9 +368,14 @@ class ControllerNode(Node):
         if self.bank is not None and self._last_sample is not None and not self._tripped \
                 and watchdog_expired(self._last_sample, now, self.p["watchdog_timeout"]):
             self._tripped = True
+            self.watchdog_trips += 1
             self.gate.forget()  # a new model may start from stamp 0
             out = self._msg
+            # not an answer to any sample: the controller's own clock, never the stamp of
+            # the sample answered last (a second answer to it with other currents)
+            out.header.stamp = self.get_clock().now().to_msg()
             out.effort = self.bank.zero().tolist()
+            self._answered_stamp = None  # a repeat of that sample is now answered anew
             self._pub.publish(out)
             self.get_logger().error(
                 f"watchdog: no sensor data for {self.p['watchdog_timeout']} s, zero current")
@@ -437,6 +444,7 @@ class ControllerNode(Node):
                  if self._last_sample is not None else "waiting"),
                 ("enabled", self.bank.enabled), ("gain_scale", self.bank.gain_scale),
                 ("samples", g.samples), ("repeats", g.repeats), ("tripped", self._tripped),
+                ("watchdog_trips", self.watchdog_trips),
                 ("rejected", g.rejected_total),
                 *((f"rejected_{k}", v) for k, v in g.rejected.items()),
                 ("dt", self.bank.dt), ("dt_mismatch", g.dt_mismatch), ("gaps", g.gaps),

@@ -124,7 +124,8 @@ class DiscreteController:
         u_k     = gain_scale * (C x_k + D v_k)        # currents [A], held over [k, k+1)
         x_{k+1} = A x_k + B v_k
 
-    Output saturation at ``+-limit`` [A] (None = no limit; one value, or one per output)
+    Output saturation at ``+-limit`` [A] (None = no limit; one value, one per output, or
+    per output a sequence of one per axis)
     with anti-windup by *conditional integration (clamping)*, per axis: when an unsaturated
     output ``|u_k|`` exceeds its limit and the state update would move the state's
     contribution to that output further out (``sign(u_k) C (x_{k+1} - x_k) > 0``), the
@@ -151,7 +152,7 @@ class DiscreteController:
         self,
         law: DiscreteStateSpace,
         n_axes: int,
-        limit: float | list[float | None] | None = None,
+        limit: float | list | None = None,
         gain_scale: float = 1.0,
         anti_windup: bool = True,
         groups: list[tuple[slice, list[int]]] | None = None,
@@ -164,9 +165,9 @@ class DiscreteController:
         if n_in < 1 or n_out < 1:
             raise ValueError(f"law: needs at least one input and one output, got {n_in} "
                              f"inputs and {n_out} outputs")
-        self._limits = _limits(limit, n_out)
         self.law = law
         self.n_axes = int(n_axes)
+        self._limits = _limits(limit, n_out, self.n_axes)
         self.anti_windup = bool(anti_windup)
         self.gain_scale = gain_scale
         self._n, self._n_out = n, n_out
@@ -271,7 +272,7 @@ class DiscreteController:
         if max(map(abs, u.ravel().tolist())) <= self._lim:
             z[:n] = w[n_out:]
             return u[0] if flat else u
-        lim = self._limits[:, None]
+        lim = self._limits
         if self.anti_windup:
             # Clamping: hold the axes of a law with an output saturated and driven further
             # out (the other laws, and that law's other axes, update).
@@ -309,17 +310,22 @@ def combined(laws: list[DiscreteStateSpace], wiring: list[tuple[list[int], list[
     return DiscreteStateSpace(A, B, C, D, dt, method), groups
 
 
-def _limits(limit, n_out: int) -> np.ndarray:
-    """Per-output current limits [A] (inf = none) from None, one value or one per output."""
+def _limits(limit, n_out: int, n_axes: int) -> np.ndarray:
+    """Current limits [A] per output and axis, shape ``(n_out, n_axes)`` (inf = none), from
+    None, one value, one per output, or one ``[per axis]`` sequence per output."""
     values = [limit] * n_out if limit is None or np.isscalar(limit) else list(limit)
     if len(values) != n_out:
         raise ValueError(f"limit: need one value per output ({n_out}), got {len(values)}")
-    out = np.full(n_out, math.inf)
+    out = np.full((n_out, n_axes), math.inf)
     for j, value in enumerate(values):
-        if value is None:
-            continue
-        x = float(value)
-        if not (math.isfinite(x) and x > 0):
-            raise ValueError(f"limit: must be finite and > 0 [A] (None = no limit), got {x}")
-        out[j] = x
+        axes = [value] * n_axes if value is None or np.isscalar(value) else list(value)
+        if len(axes) != n_axes:
+            raise ValueError(f"limit[{j}]: need one value per axis ({n_axes}), got {len(axes)}")
+        for a, v in enumerate(axes):
+            if v is None:
+                continue
+            x = float(v)
+            if not (math.isfinite(x) and x > 0):
+                raise ValueError(f"limit: must be finite and > 0 [A] (None = no limit), got {x}")
+            out[j, a] = x
     return out

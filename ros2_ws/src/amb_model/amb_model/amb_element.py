@@ -18,19 +18,39 @@ from .machine import Machine, MagneticBearing
 
 @dataclass(frozen=True)
 class AmbElement:
-    """One radial bearing (one complex SISO channel) placed in the DOF map."""
+    """One radial bearing (one complex channel) placed in the DOF map.
+
+    ``ki``, ``ks`` are the means of the x and y axes; an actuator given per axis
+    (``ki_axes``, ``ks_axes`` differ) adds ``ki_minus conj(i)`` to the force and
+    ``ks_minus conj(z)`` to the negative stiffness, ``minus = (x - y) / 2``.
+    """
 
     name: str
-    ki: float  # N/A
-    ks: float  # N/m, negative stiffness of the biased actuator
+    ki: float  # N/A, (ki_x + ki_y) / 2
+    ks: float  # N/m, negative stiffness of the biased actuator, (ks_x + ks_y) / 2
     k: int  # DOF of the actuator's rotor node
     l: int | None  # noqa: E741 - the paper's name; DOF of the actuator's stator node
     p: int  # DOF of the sensor's rotor node
     q: int | None  # DOF of the sensor's stator node
+    ki_axes: tuple[float, float] = (0.0, 0.0)  # N/A, x and y
+    ks_axes: tuple[float, float] = (0.0, 0.0)  # N/m, x and y
+
+    @property
+    def ki_minus(self) -> float:
+        return (self.ki_axes[0] - self.ki_axes[1]) / 2
+
+    @property
+    def ks_minus(self) -> float:
+        return (self.ks_axes[0] - self.ks_axes[1]) / 2
+
+    @property
+    def isotropic(self) -> bool:
+        return self.ki_minus == 0 and self.ks_minus == 0
 
     @classmethod
     def from_machine(cls, bearing: MagneticBearing, model: MechanicalModel) -> AmbElement:
-        ki, ks = bearing.actuator.coefficients
+        (kix, ksx), (kiy, ksy) = bearing.axis_coefficients
+        ki, ks = (kix + kiy) / 2, (ksx + ksy) / 2
         stator = model.stator_dofs
 
         def stator_dof(index: int | None) -> int | None:
@@ -44,14 +64,19 @@ class AmbElement:
             l=stator_dof(bearing.stator_actuator_node),
             p=2 * bearing.sensor_node,
             q=stator_dof(bearing.stator_sensor_node),
+            ki_axes=(float(kix), float(kiy)),
+            ks_axes=(float(ksx), float(ksy)),
         )
 
-    def force_per_current(self, n_dofs: int) -> np.ndarray:
-        """Column of S_c K_i (eq. 8, 15): nodal force per ampere of control current."""
+    def force_per_current(self, n_dofs: int, ki: float | None = None) -> np.ndarray:
+        """Column of S_c K_i (eq. 8, 15): nodal force per ampere of control current, with
+        ``ki`` [N/A] (default the mean of the axes; ``ki_minus`` for the conj(i) term, one
+        of ``ki_axes`` for one axis in real coordinates)."""
+        ki = self.ki if ki is None else ki
         b = np.zeros(n_dofs)
-        b[self.k] = -self.ki
+        b[self.k] = -ki
         if self.l is not None:
-            b[self.l] = self.ki
+            b[self.l] = ki
         return b
 
     def sensor_row(self, n_dofs: int) -> np.ndarray:
@@ -62,12 +87,15 @@ class AmbElement:
             c[self.q] = -1.0
         return c
 
-    def negative_stiffness(self, n_dofs: int) -> sp.csr_array:
-        """K_u (eq. 15): the ks term of eq. 8 moved to the left-hand side (non-positive)."""
+    def negative_stiffness(self, n_dofs: int, ks: float | None = None) -> sp.csr_array:
+        """K_u (eq. 15): the ks term of eq. 8 moved to the left-hand side (non-positive),
+        with ``ks`` [N/m] (default the mean of the axes; ``ks_minus`` for the conj(z)
+        term, one of ``ks_axes`` for one axis in real coordinates)."""
+        ks = self.ks if ks is None else ks
         dofs = [self.k] if self.l is None else [self.k, self.l]
         block = np.array([[1.0]]) if self.l is None else np.array([[1.0, -1.0], [-1.0, 1.0]])
         r, c = np.meshgrid(dofs, dofs, indexing="ij")
-        return sp.coo_array((-self.ks * block.ravel(), (r.ravel(), c.ravel())),
+        return sp.coo_array((-ks * block.ravel(), (r.ravel(), c.ravel())),
                             shape=(n_dofs, n_dofs)).tocsr()
 
 

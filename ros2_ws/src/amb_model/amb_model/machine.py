@@ -14,16 +14,18 @@ labels are plain identifiers.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any, Literal, get_args
+from typing import Annotated, Any, Literal, Union, get_args
 
 import numpy as np
 from pydantic import (
     BaseModel,
     ConfigDict,
+    Discriminator,
     Field,
     StrictBool,
     StrictInt,
     StringConstraints,
+    Tag,
     ValidationError,
     ValidationInfo,
     field_validator,
@@ -337,6 +339,29 @@ class Actuator(_Section):
         return 4 * self.K * self.i0 / self.c**2, 4 * self.K * self.i0**2 / self.c**3
 
 
+class ActuatorAxes(_Section):
+    """An actuator given per axis, ``{x: {...}, y: {...}}``: a gravity-loaded bearing runs
+    another bias current (so another ki and ks) in y than in x."""
+
+    x: Actuator
+    y: Actuator
+
+
+def _actuator_form(value: Any) -> str:
+    """Which form an actuator takes: a dict of the file (validation) or an instance
+    (serialisation)."""
+    if isinstance(value, ActuatorAxes) or (isinstance(value, dict)
+                                           and ("x" in value or "y" in value)):
+        return "~axes"
+    return "~one"
+
+
+# one actuator for both axes, or one per axis (the "~" tags are left out of error paths)
+ActuatorField = Annotated[Union[Annotated[Actuator, Tag("~one")],  # noqa: UP007
+                                Annotated[ActuatorAxes, Tag("~axes")]],
+                          Discriminator(_actuator_form)]
+
+
 class Lag(_Section):
     """First-order block gain / (tau s + 1)."""
 
@@ -496,7 +521,7 @@ class MagneticBearing(_Section):
     sensor_node: StrictInt = Field(ge=0)
     stator_actuator_node: StrictInt | None = Field(default=None, ge=0)
     stator_sensor_node: StrictInt | None = Field(default=None, ge=0)
-    actuator: Actuator
+    actuator: ActuatorField
     sensor: Lag  # V/m, s
     amplifier: Lag  # A/V, s
     controller: Controller | None = None  # None: an entry of `controllers` drives it
@@ -508,12 +533,36 @@ class MagneticBearing(_Section):
 
     @model_validator(mode="after")
     def _clearance_inside_the_gap(self) -> MagneticBearing:
-        c = self.actuator.c
+        gaps = [a.c for a in self.axis_actuators if a.c is not None]
+        c = min(gaps) if gaps else None
         if self.clearance is not None and c is not None and self.clearance >= c:
             raise ValueError(f"clearance: the auxiliary bearing clearance {self.clearance:g} m "
                              f"must be smaller than the magnetic air gap c = {c:g} m (the "
                              "rotor must touch down before it hits the magnets)")
         return self
+
+    @property
+    def axis_actuators(self) -> tuple[Actuator, Actuator]:
+        """The actuator of the x axis and of the y axis (the same one unless given per
+        axis)."""
+        a = self.actuator
+        return (a.x, a.y) if isinstance(a, ActuatorAxes) else (a, a)
+
+    @property
+    def axis_coefficients(self) -> np.ndarray:
+        """``[[ki_x, ks_x], [ki_y, ks_y]]`` [N/A, N/m] (eq. 7 per axis)."""
+        return np.array([a.coefficients for a in self.axis_actuators], dtype=float)
+
+    @property
+    def actuator_isotropic(self) -> bool:
+        """The same ki and ks in x and y (the complex-coordinate model holds it)."""
+        (kx, sx), (ky, sy) = self.axis_coefficients
+        return kx == ky and sx == sy
+
+    @property
+    def axis_max_current(self) -> tuple[float | None, float | None]:
+        """The amplifier limit [A] of the x and the y axis (None = none)."""
+        return tuple(a.max_current for a in self.axis_actuators)
 
 
 class Unbalance(_Section):
@@ -795,6 +844,8 @@ def _short(value: Any, limit: int = 60) -> str:
 def _path(loc: tuple) -> str:
     out = ""
     for part in loc:
+        if isinstance(part, str) and part.startswith("~"):  # a union member's tag
+            continue
         if isinstance(part, int):
             out += f"[{part}]"
         else:

@@ -92,9 +92,13 @@ class ModalPlant:
     bearings: tuple[AmbElement, ...]
     model: MechanicalModel
     reduction: Reduction
-    # (2n, 2n) complex: z' gains A_conj conj(z) when supports differ in x and y
-    # (MechanicalModel.K_conj, C_conj); None for an isotropic machine
+    # (2n, 2n) complex: z' gains A_conj conj(z) when supports or actuators differ in x and
+    # y (MechanicalModel.K_conj, C_conj, the actuators' ks_minus); None for an isotropic
+    # machine
     A_conj: np.ndarray | None = None
+    # (2n, n_bearings): z' gains B_current_conj conj(i_c) when an actuator's ki differs in
+    # x and y (ki_minus); None when none does
+    B_current_conj: np.ndarray | None = None
 
     @property
     def n_states(self) -> int:
@@ -129,6 +133,14 @@ def anisotropic_supports(machine: Machine) -> list[str]:
             if complex_split(s.stiffness)[1] != 0 or complex_split(s.damping)[1] != 0]
 
 
+def anisotropic_parts(machine: Machine) -> list[str]:
+    """Paths of everything that differs in x and y: supports, and actuators given per axis
+    with other ki or ks in y than in x."""
+    return anisotropic_supports(machine) + [
+        f"magnetic_bearings[{i}].actuator" for i, b in enumerate(machine.magnetic_bearings)
+        if not b.actuator_isotropic]
+
+
 def modal_plant(machine: Machine, bearings: bool = True, anisotropic: bool = False
                 ) -> ModalPlant:
     """Assemble, reduce and cast the machine into the modal state space of eq. 18-21.
@@ -140,11 +152,13 @@ def modal_plant(machine: Machine, bearings: bool = True, anisotropic: bool = Fal
     so that no analysis drops the conj(q) terms unnoticed.
     """
     model = assemble(machine)
-    if not model.isotropic and not anisotropic:
+    per_axis = bearings and any(not b.actuator_isotropic for b in machine.magnetic_bearings)
+    if (not model.isotropic or per_axis) and not anisotropic:
         raise MachineError(
-            f"{', '.join(anisotropic_supports(machine))}: supports that differ in x and y "
-            "(kxx != kyy, or kxy + kyx != 0, or the same in damping) need the model of q and "
-            "conj(q); aa.eigenvalues, campbell, eigen_loci, root_locus, "
+            f"{', '.join(anisotropic_parts(machine))}: supports or actuators that differ in x "
+            "and y (kxx != kyy, or kxy + kyx != 0, or the same in damping; ki or ks per axis) "
+            "need the model of q and conj(q); aa.eigenvalues, campbell, eigen_loci, "
+            "root_locus, "
             "unbalance_response, static_response, sensitivity, discrete_eigenvalues and "
             "the twin take it; the design views and studies and the modal convergence "
             "study do not yet "
@@ -192,14 +206,22 @@ def modal_plant(machine: Machine, bearings: bool = True, anisotropic: bool = Fal
         C_sensor = np.zeros((0, 2 * n), dtype=complex)
     C_nodes = np.hstack([np.zeros((model.n_rotor_nodes, n)), Psi[model.translation_dofs]])
     _finite("model: the modal state space", A0, A1, force, B_current, C_sensor)
-    A_conj = None
-    if not model.isotropic:  # the conj(q) terms: - Mbar^-1 (C_minus q' + K_minus q)
+    A_conj = B_current_conj = None
+    per_axis = [e for e in elements if not e.isotropic]
+    if not model.isotropic or per_axis:  # conj(q) terms: - Mbar^-1 (C_minus q' + K_minus q)
         def conj_term(X: sp.csr_array | None) -> np.ndarray:
             return np.zeros((n, n)) if X is None else -minv(Psi.T @ (X @ Psi))
 
-        A_conj = np.block([[conj_term(model.C_conj), conj_term(model.K_conj)],
+        K_conj = model.K_conj
+        for e in per_axis:
+            Ku = e.negative_stiffness(nd, e.ks_minus)
+            K_conj = Ku if K_conj is None else K_conj + Ku
+        A_conj = np.block([[conj_term(model.C_conj), conj_term(K_conj)],
                            [zero, zero]]).astype(complex)
-        _finite("model: the conj(q) terms of the supports", A_conj)
+        _finite("model: the conj(q) terms of the supports and actuators", A_conj)
+        if per_axis:
+            B_current_conj = force @ np.column_stack(
+                [e.force_per_current(nd, e.ki_minus) for e in elements])
 
     return ModalPlant(
         A0=A0,
@@ -212,4 +234,5 @@ def modal_plant(machine: Machine, bearings: bool = True, anisotropic: bool = Fal
         model=model,
         reduction=red,
         A_conj=A_conj,
+        B_current_conj=B_current_conj,
     )

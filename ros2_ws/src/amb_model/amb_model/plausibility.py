@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections import Counter
 
-from .machine import Machine
+from .machine import ActuatorAxes, Machine
 from .rotor_properties import max_diameter, rotor_length, rotor_mass
 
 MIN_MASS = 0.01  # kg
@@ -53,9 +53,12 @@ def plausibility_warnings(machine: Machine) -> list[str]:
         if b.clearance is not None and b.clearance > MAX_CLEARANCE:
             out.append(f"magnetic_bearings[{i}].clearance {b.clearance:.4g} m is above "
                        f"{MAX_CLEARANCE * 1e3:g} mm (in mm? the file is in metres)")
-        if b.actuator.c is not None and b.actuator.c > MAX_CLEARANCE:
-            out.append(f"magnetic_bearings[{i}].actuator.c {b.actuator.c:.4g} m is above "
-                       f"{MAX_CLEARANCE * 1e3:g} mm (in mm? the file is in metres)")
+        per_axis = isinstance(b.actuator, ActuatorAxes)
+        for axis, a in zip("xy", b.axis_actuators[:2 if per_axis else 1], strict=False):
+            where = f"actuator.{axis}.c" if per_axis else "actuator.c"
+            if a.c is not None and a.c > MAX_CLEARANCE:
+                out.append(f"magnetic_bearings[{i}].{where} {a.c:.4g} m is above "
+                           f"{MAX_CLEARANCE * 1e3:g} mm (in mm? the file is in metres)")
     for node, n in sorted(Counter(b.actuator_node for b in machine.magnetic_bearings).items()):
         if n > 1:
             out.append(f"{n} magnetic bearings act on node {node} (magnetic_bearings[]."

@@ -35,6 +35,8 @@ class SensedPlant:
     n_plant: int
     plant: ModalPlant
     A_conj: np.ndarray | None = None  # x' gains A_conj conj(x): anisotropic supports
+    # x' gains B_current_conj conj(i): an actuator whose ki differs in x and y
+    B_current_conj: np.ndarray | None = None
 
     @property
     def n_states(self) -> int:
@@ -86,6 +88,8 @@ def sensed_plant(machine: Machine, plant: ModalPlant | None = None) -> SensedPla
         n_plant=n_p,
         plant=plant,
         A_conj=A_conj,
+        B_current_conj=(None if plant.B_current_conj is None
+                        else pad_rows(plant.B_current_conj)),
     )
 
 
@@ -170,6 +174,9 @@ def _sample_doubled(sensed: SensedPlant, speed: float, dt: float,
     B = np.zeros((N, 2 * nb + 1), dtype=complex)
     B[:n, :nb] = sensed.B_current
     B[n:2 * n, nb:2 * nb] = sensed.B_current.conj()
+    if sensed.B_current_conj is not None:  # ki_minus conj(i), and its conjugate
+        B[:n, nb:2 * nb] = sensed.B_current_conj
+        B[n:2 * n, :nb] = sensed.B_current_conj.conj()
     if b_static is not None:
         B[:n, 2 * nb] = b_static
         B[n:2 * n, 2 * nb] = b_static.conj()

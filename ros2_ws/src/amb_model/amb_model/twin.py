@@ -118,8 +118,8 @@ def runaway_bounds(machine: Machine) -> np.ndarray:
     for b in machine.magnetic_bearings:
         if b.clearance is not None:
             out.append(RUNAWAY_FACTOR * b.clearance)
-        elif b.actuator.c is not None:
-            out.append(RUNAWAY_GAP_SHARE * b.actuator.c)
+        elif all(a.c is not None for a in b.axis_actuators):
+            out.append(RUNAWAY_GAP_SHARE * min(a.c for a in b.axis_actuators))
         else:
             out.append(RUNAWAY_ABSOLUTE)
     return np.array(out, dtype=float)
@@ -240,7 +240,7 @@ class Twin:
             raise ValueError("magnetic_bearings: the twin needs at least one magnetic bearing")
         bearings = machine.magnetic_bearings
         if actuator_law == "nonlinear":
-            plain = [b.name for b in bearings if b.actuator.K is None]
+            plain = [b.name for b in bearings if any(a.K is None for a in b.axis_actuators)]
             if plain:
                 raise ValueError(
                     f"actuator_law: nonlinear needs the actuator as {{K, i0, c}} (eq. 6); "
@@ -262,15 +262,16 @@ class Twin:
         self.names = list(machine.axis_names)
         self.n_bearings = len(bearings)
         self._gain = np.array([b.sensor.gain for b in bearings], dtype=float)
-        ki_ks = np.array([b.actuator.coefficients for b in bearings], dtype=float)
-        self._ki, self._ks = ki_ks[:, 0], ki_ks[:, 1]
+        # per axis (A.x, A.y, B.x, ...): an actuator may differ in x and y
+        ki_ks = np.array([b.axis_coefficients for b in bearings], dtype=float).reshape(-1, 2)
+        self._ki_axis, self._ks_axis = ki_ks[:, 0].copy(), ki_ks[:, 1].copy()
+        self._ks = self._ks_axis.reshape(-1, 2).mean(axis=1)  # per bearing: the aux default
         if actuator_law == "nonlinear":
-            self._K = np.array([b.actuator.K for b in bearings])
-            self._i0 = np.array([b.actuator.i0 for b in bearings])
-            self._c = np.array([b.actuator.c for b in bearings])
-            self._imax = np.array([b.actuator.max_current or np.inf for b in bearings])
-            self._axis_coeffs = tuple(np.repeat(a, 2) for a in (
-                self._K, self._i0, self._c, self._ki, self._ks, self._imax))
+            axes = [a for b in bearings for a in b.axis_actuators]
+            self._axis_coeffs = (
+                np.array([a.K for a in axes]), np.array([a.i0 for a in axes]),
+                np.array([a.c for a in axes]), self._ki_axis, self._ks_axis,
+                np.array([a.max_current or np.inf for a in axes]))
             c_axis, lim_axis = self._axis_coeffs[2], self._axis_coeffs[5]
             self._axis_bounds = (-lim_axis, -0.95 * c_axis, 0.95 * c_axis)
         # Rotor displacement at the actuators: the air gap of eq. 6 and the watch.
@@ -313,8 +314,8 @@ class Twin:
         with np.errstate(invalid="ignore"):  # inf clearance: no contact ever, no limit used
             self._f_aux_max = np.where(np.isfinite(clear),
                                        2 * k_aux * AUX_MAX_PENETRATION * clear, 0.0)
-        limits = [b.actuator.max_current for b in bearings]
-        self._limit = (np.repeat([lim if lim is not None else np.inf for lim in limits], 2)
+        limits = [lim for b in bearings for lim in b.axis_max_current]
+        self._limit = (np.array([lim if lim is not None else np.inf for lim in limits])
                        if any(lim is not None for lim in limits) else None)
         self._neg_limit = None if self._limit is None else -self._limit
         self._C_meas = self.plant.sensed.C_voltage / self._gain[:, None]
@@ -409,7 +410,9 @@ class Twin:
             z = self._gap
             r = np.abs(z)
             contact = r >= self.watch.clearance
-            i = i + np.where(contact, -self._contact_force(z, r) / self._ki, 0.0)
+            f = np.where(contact, self._contact_force(z, r), 0.0)
+            # the current that gives it, axis by axis: -ki i = f
+            i = i - (f.view(np.float64) / self._ki_axis).view(np.complex128)
         self.plant.step(i)
         self.k += 1
         if self.acceleration > 0 and self.speed != self.target_speed:
@@ -456,7 +459,7 @@ def controller_settings(machine: Machine) -> list[dict]:
     :class:`amb_controller.channel.ControllerBank` takes (the controller core never reads
     the machine file itself); the laws are :func:`controller_laws`."""
     return [{"name": b.name, "amp_gain": b.amplifier.gain, "amp_tau": b.amplifier.tau,
-             "sensor_gain": b.sensor.gain, "max_current": b.actuator.max_current}
+             "sensor_gain": b.sensor.gain, "max_current": list(b.axis_max_current)}
             for b in machine.magnetic_bearings]
 
 

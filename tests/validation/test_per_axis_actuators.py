@@ -1,0 +1,248 @@
+"""Actuators given per axis (a gravity-loaded bearing: another bias current in y).
+
+With ``ki`` and ``ks`` of each axis, the force ``[fx, fy] = -[ki_x i_x, ki_y i_y] +
+[ks_x x, ks_y y]`` is, in complex coordinates, ``-(ki_plus i + ki_minus conj(i)) +
+ks_plus q + ks_minus conj(q)`` with ``plus = (x + y)/2`` and ``minus = (x - y)/2``: the
+model of ``[q, conj(q)]``, as for supports that differ in x and y.
+
+Reference: the closed loop written in real x/y coordinates from the same pieces, each axis
+with its own ki and ks (``test_anisotropic_supports.real_xy_closed_loop``), for the
+spectrum, the unbalance ellipses, the static deflection under gravity, the sensitivity of
+each axis and the root locus; the exponential of the real x/y plant for the sampled plant;
+the sampled-loop matrix for the offline twin; and an actuator given per axis with the same
+numbers twice, which must be the isotropic model bit for bit.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg as la
+from test_anisotropic_supports import INJECTIONS, matched, real_xy_closed_loop, real_xy_matrices
+
+import amb_analysis as aa
+from amb_analysis.sampled_loop import SampledLoop
+from amb_analysis.simulate import simulate
+from amb_model.amb_element import bearing_elements
+from amb_model.loads import static_force, unbalance_force
+from amb_model.machine import Machine, MachineError
+from amb_model.sampled import SampledPlant
+from amb_model.twin import Twin, rigid_offset_state
+
+RIG = Path(__file__).resolve().parents[2] / "config" / "machines" / "rig_two_bearing.yaml"
+RPM = np.pi / 30
+
+
+def biased_rig(i0_y: float = 3.0, full: bool = True, **changes) -> Machine:
+    """The rig with both actuators biased harder in y (2.5 A in x, ``i0_y`` in y); with
+    ``full`` its full model (no reduction: the real x/y reference is unreduced)."""
+    rig = Machine.from_yaml(RIG)
+    d = (rig.with_model(guyan=False, n_modes=None) if full else rig).model_dump(
+        exclude_unset=True)
+    for b in d["magnetic_bearings"]:
+        a = b["actuator"]
+        b["actuator"] = {"x": a, "y": {**a, "i0": i0_y}}
+    d.update(changes)
+    return Machine.from_dict(d)
+
+
+def test_an_actuator_given_per_axis_with_the_same_numbers_is_the_isotropic_model():
+    iso = Machine.from_yaml(RIG)
+    same = biased_rig(i0_y=2.5, full=False)
+    assert all(b.actuator_isotropic for b in same.magnetic_bearings)
+    for speed in (0.0, 1500.0):
+        assert np.array_equal(aa.eigenvalues(same, speed), aa.eigenvalues(iso, speed))
+
+
+@pytest.mark.parametrize("speed_rpm", [0.0, 9000.0])
+def test_the_closed_loop_with_biased_actuators_matches_the_real_xy_loop(speed_rpm):
+    m = biased_rig()
+    speed = speed_rpm * RPM
+    got = aa.eigenvalues(m, speed)
+    ref = la.eigvals(real_xy_closed_loop(m, speed)[0])
+    assert got.size == ref.size
+    err = np.abs(got - matched(got, ref)) / np.maximum(np.abs(ref), 1.0)
+    assert err.max() < 1e-8  # measured ~1e-12
+    # the y axis is stiffer: the rigid-body pairs split (not the isotropic spectrum)
+    iso = aa.eigenvalues(biased_rig(i0_y=2.5), speed)  # isotropic: each mode once
+    assert got.size == 2 * iso.size
+    low = got[np.abs(got) < 2 * np.pi * 300]  # the rigid-body modes split in x and y
+    assert np.min(np.abs(low[:, None] - iso[None, :]), axis=1).max() > 1.0
+
+
+def test_unbalance_orbits_with_biased_actuators_are_the_real_xy_ellipses():
+    m = biased_rig()
+    speeds = np.array([400.0, 1200.0, 2000.0])
+    nodes = list(range(m.n_nodes))
+    r = aa.unbalance_response(m, speeds, nodes)
+    assert r.elliptical
+    for i, w in enumerate(speeds):
+        A, Bf, Cq, model = real_xy_closed_loop(m, w)
+        F = w**2 * unbalance_force(m, model)
+        with warnings.catch_warnings():  # the unbalanced real matrix
+            warnings.simplefilter("ignore", la.LinAlgWarning)
+            X = la.solve(1j * w * np.eye(A.shape[0]) - A, Bf @ np.concatenate([F, -1j * F]))
+        q = Cq @ X
+        n, t = model.n_dofs, model.translation_dofs
+        Xu, Yv = q[:n][t], q[n:][t]
+        zp, zm = (Xu + 1j * Yv) / 2, (Xu.conj() + 1j * Yv.conj()) / 2
+        scale = np.max(np.abs(zp))
+        assert np.max(np.abs(r.forward[i] - zp)) < 1e-8 * scale
+        assert np.max(np.abs(r.backward[i] - zm)) < 1e-8 * scale
+        assert np.max(np.abs(r.backward[i])) > 1e-3 * scale  # ellipses, not circles
+
+
+def test_the_static_sag_with_biased_actuators_matches_the_real_xy_loop():
+    """Gravity: the integrators bring both sensors back to zero whatever the actuators
+    (the sag is the isotropic rig's), so each bearing carries the same force, held by
+    another y current."""
+    m = biased_rig()
+    got = aa.static_response(m)
+    A, Bf, Cq, model = real_xy_closed_loop(m, 0.0)
+    F = static_force(m, model)
+    q = Cq @ la.solve(-A, Bf @ np.concatenate([F.real, F.imag]))
+    n, t = model.n_dofs, model.translation_dofs
+    z = q[:n][t] + 1j * q[n:][t]
+    assert np.max(np.abs(got.displacement - z)) < 1e-8 * np.max(np.abs(z))
+    iso = aa.static_response(biased_rig(i0_y=2.5))
+    assert np.max(np.abs(got.displacement - iso.displacement)) < 1e-9 * np.max(np.abs(z))
+    # the same bearing force -ki i + ks x at the actuator, from other ki_y and ks_y
+    for j, b in enumerate(m.magnetic_bearings):
+        (ki, ks), (ki_y, ks_y) = b.axis_coefficients
+        assert ki_y > 1.1 * ki
+        x_a = got.displacement[b.actuator_node].imag
+        f_iso = -ki * iso.current[j].imag + ks * x_a
+        f = -ki_y * got.current[j].imag + ks_y * x_a
+        assert f == pytest.approx(f_iso, rel=1e-9)
+        assert abs(got.current[j].imag - iso.current[j].imag) > 1e-3 * abs(iso.current[j])
+
+
+@pytest.mark.parametrize("speed_rpm", [0.0, 9000.0])
+def test_the_sensitivity_of_each_axis_with_biased_actuators_matches_the_real_xy_loop(speed_rpm):
+    m = biased_rig()
+    speed = speed_rpm * RPM
+    f = np.array([5.0, 60.0, 200.0, 900.0, 1350.0])
+    A = real_xy_closed_loop(m, speed)[0]
+    eye = np.eye(A.shape[0])
+    k, mags = 0, []
+    for b in m.magnetic_bearings:
+        for axis in ("x", "y"):
+            out, inject = INJECTIONS[k]
+            k += 1
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", la.LinAlgWarning)
+                ref = np.array([1.0 + out @ la.solve(2j * np.pi * v * eye - A, inject)
+                                for v in f])
+            got = aa.sensitivity(m, b.name, f, speed=speed, axis=axis).S
+            assert np.max(np.abs(got - ref)) < 1e-8 * np.max(np.abs(ref)), (b.name, axis)
+            mags.append(np.abs(ref))
+    assert np.max(np.abs(mags[0] - mags[1])) > 1e-3  # x and y differ
+
+
+def test_the_root_locus_with_biased_actuators_is_the_real_xy_loop_at_each_gain():
+    """The gain scales the currents, so ki_minus conj(i) carries it too."""
+    m = biased_rig()
+    gains = np.array([0.6, 1.0, 1.5])
+    r = aa.root_locus(m, 3000 * RPM, gains)
+    for i, g in enumerate(gains):
+        d = m.model_dump(exclude_unset=True)
+        for b in d["magnetic_bearings"]:
+            b["controller"]["pid"]["kc"] *= g
+        s = la.eigvals(real_xy_closed_loop(Machine.from_dict(d), 3000 * RPM)[0])
+        want = s[s.imag > 1.0]
+        got = r.eigenvalues[i][r.eigenvalues[i].imag > 1.0]
+        assert got.size == want.size
+        assert np.max(np.abs(got - matched(got, want)) / np.maximum(np.abs(want), 1.0)) < 1e-8
+
+
+def test_the_sampled_plant_with_biased_actuators_follows_the_real_xy_equations():
+    """A held x and y current through each axis's own ki, ks of each axis, gravity."""
+    m = biased_rig()
+    dt, steps = 2e-5, 40
+    current = np.array([0.3 - 0.2j, -0.1 + 0.4j])
+    offset = 3e-5 - 2e-5j
+    plant = SampledPlant(m, dt, 0.0)
+    plant.x = rigid_offset_state(plant, offset)
+    got = []
+    for _ in range(steps):
+        plant.step(current)
+        got.append(plant.node_displacements())
+    MM, CC, KK, model = real_xy_matrices(m, 0.0)
+    n = model.n_dofs
+    elements = bearing_elements(m, model)
+    f = np.zeros(2 * n)
+    for e, i in zip(elements, current, strict=True):
+        KK[:n, :n] += e.negative_stiffness(n, e.ks_axes[0]).toarray()
+        KK[n:, n:] += e.negative_stiffness(n, e.ks_axes[1]).toarray()
+        f[:n] += e.force_per_current(n, e.ki_axes[0]) * i.real
+        f[n:] += e.force_per_current(n, e.ki_axes[1]) * i.imag
+    Fs = static_force(m, model)
+    f += np.concatenate([Fs.real, Fs.imag])
+    n2 = 2 * n
+    Minv = la.inv(MM)
+    A = np.zeros((2 * n2 + 1, 2 * n2 + 1))
+    A[:n2, :n2], A[:n2, n2:2 * n2] = -Minv @ CC, -Minv @ KK
+    A[n2:2 * n2, :n2] = np.eye(n2)
+    A[:n2, -1] = Minv @ f
+    x = np.zeros(2 * n2 + 1)
+    t = model.translation_dofs
+    x[n2 + t], x[n2 + n + t] = offset.real, offset.imag
+    x[-1] = 1.0
+    E = la.expm(A * dt)
+    ref = []
+    for _ in range(steps):
+        x = E @ x
+        ref.append(x[n2 + t] + 1j * x[n2 + n + t])
+    got, ref = np.array(got), np.array(ref)
+    assert np.max(np.abs(got - ref)) < 1e-7 * np.max(np.abs(ref))  # the unreduced model
+    assert np.max(np.abs(ref - ref[0])) > 1e-3 * np.max(np.abs(ref))
+
+
+def test_the_offline_twin_with_biased_actuators_follows_the_sampled_loop_matrix():
+    m = biased_rig(full=False, gravity=False, unbalance=[])
+    dt, steps, offset = 2e-5, 300, 2e-5 - 1e-5j
+    sim = simulate(m, dt, steps, initial_offset=offset)
+    loop = SampledLoop(m, dt)
+    T = loop.matrix(0.0)
+    n = T.shape[0] // 2
+    plant = SampledPlant(m, dt)
+    x0 = np.zeros(n, dtype=complex)
+    x0[:plant.x.size] = rigid_offset_state(plant, offset)
+    z = np.concatenate([x0, x0.conj()])
+    gain = np.array([b.sensor.gain for b in m.magnetic_bearings])
+    Cv = loop.sensed.C_voltage / gain[:, None]
+    ref = []
+    for _ in range(steps + 1):
+        v = Cv @ z[:Cv.shape[1]]
+        ref.append(np.column_stack([v.real, v.imag]).ravel())
+        z = T @ z
+    ref = np.array(ref)
+    assert np.max(np.abs(sim.positions - ref)) < 1e-9 * np.max(np.abs(ref))
+    assert aa.discrete_eigenvalues(m, 0.0, dt).real.max() < 0
+
+
+def test_the_nonlinear_law_per_axis_uses_each_axis_bias():
+    """Eq. 6 per axis: at a small offset and zero current the nonlinear law is the
+    linearised one of that axis, ks_x x and ks_y y (to second order in x / c)."""
+    m = biased_rig(full=False)
+    twin = Twin(m, 2e-5, actuator_law="nonlinear")
+    off = 2e-7 + 3e-7j
+    twin.plant.x = rigid_offset_state(twin.plant, off)
+    twin._outputs()
+    corr = twin._nonlinear_correction(np.zeros(2, dtype=complex)).view(np.float64)
+    # i_eff = (ks x - F_nl) / ki: each axis's linear law holds to O((x/c)^2), so i_eff ~ 0
+    # against the current ks x / ki that one axis's ks would stand for (the x axis's ks on
+    # the y axis would leave (ks_y - ks_x) y / ki_y, 40 % of it)
+    gap = twin._gap.view(np.float64)
+    scale = np.max(np.abs(twin._ks_axis * gap / twin._ki_axis))
+    assert np.max(np.abs(corr)) < 1e-3 * scale
+    ks = twin._ks_axis.reshape(-1, 2)
+    assert ks[0, 1] > 1.3 * ks[0, 0]  # y biased harder: a stiffer negative stiffness
+
+
+def test_an_analysis_that_cannot_take_biased_actuators_says_so():
+    with pytest.raises(MachineError, match=r"magnetic_bearings\[0\].actuator.*critical speed"):
+        aa.critical_speed_map(biased_rig(full=False), [1e5, 1e6, 1e7])
