@@ -95,8 +95,9 @@ def real_xy_closed_loop(machine: Machine, speed: float):
     bearing's negative stiffness in both directions (ks of each axis), its x current
     driving the x forces with ki of x and its y current the y forces with ki of y, and
     one real SISO chain (sensor, law, amplifier) per axis. Returns ``(A, force_input,
-    displacement_output, model)``: the state matrix, the map from nodal forces ``[f_u, f_v]`` to the state derivative, and the map from
-    the state to the DOFs ``[u, v]``."""
+    displacement_output, model)``: the state matrix, the map from nodal forces
+    ``[f_u, f_v]`` to the state derivative, and the map from the state to the DOFs
+    ``[u, v]``."""
     from amb_controller.laws import controller_tf, first_order_lag
     from amb_model.amb_element import bearing_elements
 
