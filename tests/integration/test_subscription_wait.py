@@ -82,3 +82,16 @@ def test_node_processes_run_blas_on_one_thread():
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          timeout=120, check=True).stdout.split("]")
     assert out[0].strip(" [") == "2, 2" and out[1].strip(" [") == "1, 1", out
+
+
+def test_the_offline_simulation_runs_on_one_blas_thread_and_restores_the_count():
+    """blas_threads(1) inside, the process's own count (2 here) again after."""
+    code = ("from amb_model.blas_threads import blas_threads, limit_blas_threads as f, "
+            "_thread_counts as c; f(2); before = sorted(c().values())\n"
+            "with blas_threads(1):\n    inside = sorted(c().values())\n"
+            "print(before, inside, sorted(c().values()))")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=120, check=True).stdout.strip()
+    assert out == "[2, 2] [1, 1] [2, 2]", out

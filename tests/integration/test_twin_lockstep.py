@@ -110,8 +110,7 @@ def test_the_twin_levitates_the_cog_rig_from_an_offset_exactly_as_offline(tmp_pa
     du = np.abs(u - sim.currents[:n]).max()
     print(f"COG rig, lockstep vs offline over {n} samples: max |dy| = {dy:.3e} m, "
           f"max |du| = {du:.3e} A")
-    assert dy <= 1e-12 * np.abs(y).max()
-    assert du <= 1e-12 * np.abs(u).max()
+    assert dy == 0.0 and du == 0.0  # bit for bit: the same cores, one BLAS thread each
     # it levitates: the sensors leave the offset towards the centre (gravity sag < offset)
     r0, r1 = (np.hypot(y[k, 0::2], y[k, 1::2]).max() for k in (0, -1))
     assert r1 < 0.5 * r0, (r0, r1)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from amb_controller.channel import ControllerBank
+from amb_model.blas_threads import blas_threads
 from amb_model.machine import Machine
 from amb_model.twin import Twin, controller_laws, controller_settings
 
@@ -48,17 +49,20 @@ def make_pair(machine: Machine, dt: float, method: str = "tustin", gain_scale: f
 
 def simulate(machine: Machine, dt: float, n_steps: int, method: str = "tustin",
              gain_scale: float = 1.0, **twin_options) -> Simulation:
-    """Run ``n_steps`` samples of the loop; ``twin_options`` go to :class:`Twin`."""
-    twin, bank = make_pair(machine, dt, method, gain_scale, **twin_options)
-    n = bank.n_axes
-    y = np.empty((n_steps + 1, n))
-    u = np.empty((n_steps, n))
-    w = np.empty(n_steps + 1)
-    for k in range(n_steps):
-        y[k] = twin.measure()
-        w[k] = twin.plant.speed
-        u[k] = bank.step(y[k])
-        twin.step(u[k])
-    y[n_steps] = twin.measure()
-    w[n_steps] = twin.plant.speed
+    """Run ``n_steps`` samples of the loop; ``twin_options`` go to :class:`Twin`. Built and
+    stepped with one BLAS thread, as the node processes run: the same numbers, bit for
+    bit, whatever this process's BLAS does elsewhere."""
+    with blas_threads(1):
+        twin, bank = make_pair(machine, dt, method, gain_scale, **twin_options)
+        n = bank.n_axes
+        y = np.empty((n_steps + 1, n))
+        u = np.empty((n_steps, n))
+        w = np.empty(n_steps + 1)
+        for k in range(n_steps):
+            y[k] = twin.measure()
+            w[k] = twin.plant.speed
+            u[k] = bank.step(y[k])
+            twin.step(u[k])
+        y[n_steps] = twin.measure()
+        w[n_steps] = twin.plant.speed
     return Simulation(float(dt), tuple(twin.names), y, u, w)

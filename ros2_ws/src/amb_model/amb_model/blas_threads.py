@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import ctypes
 import importlib.util
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["limit_blas_threads"]
+__all__ = ["blas_threads", "limit_blas_threads"]
 
 # the symbols of scipy-openblas (numpy's build is the 64-bit-integer one)
 _SETTERS = ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads",
@@ -66,3 +68,34 @@ def limit_blas_threads(n: int = 1) -> dict[str, int]:
         setter(ctypes.c_int(n))
         out[path.name] = int(getter()) if getter is not None else n
     return out
+
+
+def _thread_counts() -> dict[str, int]:
+    """``{library file: threads}`` of every bundled OpenBLAS that reports its count."""
+    out = {}
+    for path in _bundled_openblas():
+        try:
+            lib = ctypes.CDLL(str(path))
+        except OSError:
+            continue
+        getter = _entry(lib, _GETTERS)
+        if getter is not None:
+            out[str(path)] = int(getter())
+    return out
+
+
+@contextmanager
+def blas_threads(n: int = 1) -> Iterator[None]:
+    """Run a block with ``n`` BLAS threads, then restore each library's count. The twin's
+    offline simulation runs so, to give the very numbers of the node processes (which run
+    with one thread): a threaded product sums in another order, 1e-14 apart."""
+    before = _thread_counts()
+    limit_blas_threads(n)
+    try:
+        yield
+    finally:
+        for path, count in before.items():
+            lib = ctypes.CDLL(path)
+            setter = _entry(lib, _SETTERS)
+            if setter is not None:
+                setter(ctypes.c_int(count))
