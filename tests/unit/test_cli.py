@@ -155,6 +155,11 @@ def test_demo_runs_on_the_shipped_machine_folder(env):
     proc = run(env, "config/machines", module="amb_analysis.demo")
     assert proc.returncode == 0, proc.stderr
     assert "rig_two_bearing" in proc.stdout
+    # the COG rig: gravity-biased actuators, so both axes and the straight orbits at rest
+    cog = proc.stdout.split("== rig_cog_control")[1].split("\n== ")[0]
+    for text in ("STABLE over 0-20000 rpm", "sensitivity A.x at rest: zone B",
+                 "sensitivity A.y at rest: zone B", "at rest each orbit is a straight line"):
+        assert text in cog, cog
 
 
 # --------------------------------------------------------------------------- the rig

@@ -188,20 +188,33 @@ def test_reset_zeroes_the_state_and_the_response_repeats():
     assert np.array_equal(run(ctrl, v), a)
 
 
-@pytest.mark.parametrize("method", ["tustin", "zoh"])
-def test_from_settings_is_the_discretised_controller_then_amplifier(method):
-    """The law and the amplifier are realised apart and put in series (the one path of
-    every law, SISO or MIMO): another realisation than that of the product transfer
-    function, the same sampled transfer function (Tustin and the zero-order hold do not
-    depend on the realisation) and the same poles."""
-    ctrl = DiscreteController.from_settings(PID, None, KA, TAU_A, DT, n_axes=1, method=method)
-    ref = discretise(realise(CHANNEL), DT, method)
-    w = 2 * np.pi * np.geomspace(1.0, 0.45 / DT, 60)
-    got, want = ctrl.law.frequency_response(w), ref.frequency_response(w)
-    assert np.max(np.abs(got - want) / np.abs(want)) < 1e-10
-    assert np.sort_complex(ctrl.law.poles) == pytest.approx(np.sort_complex(ref.poles), abs=1e-12)
+def test_from_settings_is_the_discretised_controller_then_amplifier():
+    ctrl = DiscreteController.from_settings(PID, None, KA, TAU_A, DT, n_axes=1, method="zoh")
+    ref = discretise(realise(CHANNEL), DT, "zoh")
+    for k in "ABCD":
+        assert np.array_equal(getattr(ctrl.law, k), getattr(ref, k))
     with pytest.raises(ValueError, match=r"v: expected shape \(1,\)"):
         ctrl.step(np.zeros(2))
+
+
+@pytest.mark.parametrize("method", ["tustin", "zoh"])
+def test_a_law_through_its_matrices_is_the_same_sampled_transfer_function(method):
+    """A one-channel law with an input gain of 2 and the PID's kc halved goes through the
+    general path (state space, then the amplifier in series): another realisation than
+    that of the product transfer function, the same sampled transfer function (Tustin and
+    the zero-order hold do not depend on the realisation) and the same poles."""
+    from amb_controller.discrete import discrete_law
+
+    half = {**PID, "kc": PID["kc"] / 2}
+    law = discrete_law({"inputs": [0], "outputs": [0], "channels": [{"pid": half}],
+                        "input_matrix": [[2.0]], "output_matrix": [[1.0]]},
+                       [(KA, TAU_A)], DT, method)
+    ref = discretise(realise(CHANNEL), DT, method)
+    assert not np.allclose(law.A, ref.A)  # really another realisation
+    w = 2 * np.pi * np.geomspace(1.0, 0.45 / DT, 60)
+    got, want = law.frequency_response(w), ref.frequency_response(w)
+    assert np.max(np.abs(got - want) / np.abs(want)) < 1e-10
+    assert np.sort_complex(law.poles) == pytest.approx(np.sort_complex(ref.poles), abs=1e-12)
 
 
 # --- saturation and anti-windup ----------------------------------------------------------------

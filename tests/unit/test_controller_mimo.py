@@ -96,7 +96,7 @@ def test_each_output_is_clipped_at_its_own_limit_and_the_law_holds_while_driven_
 
 
 @pytest.mark.parametrize(("laws", "message"), [
-    ([cog(outputs=(0, 0))], "cog.outputs: bearing 0 is already driven by cog"),
+    ([cog(outputs=(0, 0))], r"cog.outputs: a bearing named more than once, got \[0, 0\]"),
     ([cog(inputs=(0, 1), outputs=(0, 1))] * 2, "already driven"),
     ([cog(inputs=(0, 5))], r"cog.inputs: must be bearing indices 0..1, got \[0, 5\]"),
     ([{**cog(), "outputs": [0], "output_matrix": [[1.0, -1.0]]}],
@@ -112,3 +112,37 @@ def test_a_mimo_controller_checks_its_input_shape():
     assert ctrl.step(np.zeros((2, 2))).shape == (2, 2)
     with pytest.raises(ValueError, match=r"v: expected shape \(2, 2\), got \(4,\)"):
         ctrl.step(np.zeros(4))
+
+
+def test_one_law_saturating_leaves_the_others_as_they_would_run_alone():
+    """Two bearings' own laws in one bank, per-axis limits, bearing 0 driven hard: the
+    bank equals each law stepped on its own (clamping holds only the saturated law's
+    axes), bit for bit."""
+    from amb_controller import channel_tf, discretise, realise
+
+    b = bearings(2)
+    b[0]["max_current"], b[1]["max_current"] = [0.4, 0.6], [2.0, 1.5]
+    laws = [{"name": f"own{j}", "inputs": [j], "outputs": [j], "channels": [{"pid": p}],
+             "input_matrix": [[1.0]], "output_matrix": [[1.0]]}
+            for j, p in enumerate((PID, TILT))]
+    bank = ControllerBank(b, DT, laws=laws)
+    alone = [DiscreteController(discretise(realise(channel_tf(controller_tf(p, None),
+                                                              s["amp_gain"], s["amp_tau"])), DT),
+                                2, limit=[s["max_current"]])
+             for p, s in zip((PID, TILT), b, strict=True)]
+    rng = np.random.default_rng(5)
+    y = rng.normal(0, 2e-6, (600, 4))
+    y[:, 0] += 4e-4  # bearing 0, x: far off, saturates at once and stays there
+    got = np.array([bank.step(v).copy() for v in y])
+    ref = np.array([np.concatenate([c.step(v[2 * j:2 * j + 2] * 1e4)
+                                    for j, c in enumerate(alone)]) for v in y])
+    assert np.array_equal(got, ref)
+    assert np.abs(got[:, 0]).max() == pytest.approx(0.4)  # its own axis limit
+    assert np.abs(got[:, 2:]).max() < 1.5  # bearing 1 never saturates
+
+
+def test_a_law_handed_to_the_core_with_wrong_shapes_or_a_bearing_twice_is_refused():
+    with pytest.raises(ValueError, match=r"cog.input_matrix: must be 2 x 2, got shape \(1, 4\)"):
+        ControllerBank(bearings(2), DT, laws=[{**cog(), "input_matrix": [[0.5, 0.5, -0.5, 0.5]]}])
+    with pytest.raises(ValueError, match=r"cog.inputs: a bearing named more than once"):
+        ControllerBank(bearings(2), DT, laws=[cog(inputs=(0, 0))])

@@ -93,7 +93,7 @@ BAD = [
      "controllers[0]", "law 'cog_x' on the x axes has no twin on the y axes"),
     ("a y twin with other numbers",
      lambda d: d["controllers"][1].update(output_matrix=[[1.0, -1.0], [1.0, 2.0]]),
-     "controllers[0]", "differs from its twin 'cog_y' on the y axes"),
+     "controllers[0]", "differs from its twin 'cog_y' (controllers[1]) on the y axes"),
     ("a law mixing x and y", lambda d: d["controllers"][0].update(inputs=["A.x", "B.y"]),
      "controllers[0]", "mixes x and y axes"),
     ("a duplicate law name", lambda d: d["controllers"][1].update(name="cog_x"),

@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from amb_analysis.simulate import make_pair, simulate
-from amb_controller.channel import ControllerBank, watchdog_expired
+from amb_controller.channel import ControllerBank, watchdog_expired, watchdog_stamp_ns
 from amb_model.actuator import pair_force
 from amb_model.machine import Machine
 from amb_model.twin import (
@@ -106,15 +106,21 @@ def test_dropped_rotor_touches_down_and_rests_on_the_auxiliary_bearing(machine):
 
 
 def test_controller_bank_is_the_per_bearing_law_on_sensor_voltages(machine):
+    """Against each bearing's law built here from its numbers (controller and amplifier
+    as one transfer function, realised and discretised), stepped on its own: bit for bit,
+    the bank's one product over every law included."""
+    from amb_controller import channel_tf, controller_tf, discretise, realise
     from amb_controller.discrete import DiscreteController
 
     bank = ControllerBank(controller_settings(machine), 1e-4, laws=controller_laws(machine))
     ref = []
-    for b in machine.magnetic_bearings:  # each bearing's own law, built from its numbers
+    for b in machine.magnetic_bearings:
         c = b.controller
-        ref.append(DiscreteController.from_settings(
-            c.pid.model_dump() if c.pid else None, c.tf.model_dump() if c.tf else None,
-            b.amplifier.gain, b.amplifier.tau, 1e-4, 2, limit=b.actuator.max_current))
+        law = channel_tf(controller_tf(c.pid.model_dump() if c.pid else None,
+                                       c.tf.model_dump() if c.tf else None),
+                         b.amplifier.gain, b.amplifier.tau)
+        ref.append(DiscreteController(discretise(realise(law), 1e-4), 2,
+                                      limit=b.actuator.max_current))
     rng = np.random.default_rng(0)
     for _ in range(50):
         y = rng.normal(0, 1e-5, 4)
@@ -152,3 +158,11 @@ def test_a_bearing_without_negative_stiffness_needs_an_explicit_auxiliary_stiffn
     with pytest.raises(ValueError, match=r"aux_stiffness: the default \(20 ks\) is zero"):
         Twin(m, 1e-4)
     assert Twin(m, 1e-4, aux_stiffness=1e7)._k_aux.tolist() == [1e7, 1e7]
+
+
+def test_a_tripped_watchdog_stamps_its_zero_currents_off_the_sample_grid():
+    dt = 2e-5
+    assert watchdog_stamp_ns(1_234 * 20_000, dt) == 1_234 * 20_000 + 10_000
+    assert watchdog_stamp_ns(None, dt) == 10_000
+    # never a sample's stamp: half a period between two of them
+    assert watchdog_stamp_ns(7 * 20_000, dt) % 20_000 == 10_000

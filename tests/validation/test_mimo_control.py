@@ -243,3 +243,16 @@ def test_the_cog_rig_is_stable_where_its_file_says():
     for axis, peak in (("x", 3.30), ("y", 3.36)):
         s = aa.sensitivity(m, "A", f, axis=axis)
         assert s.zone == "B" and s.peak == pytest.approx(peak, abs=0.01)
+
+
+def test_the_analyses_of_one_bearing_alone_refuse_a_bearing_of_a_mimo_law():
+    from amb_model.machine import MachineError
+
+    m = rigid_rotor()
+    with pytest.raises(MachineError, match="loop_transfer: bearing A is driven by an entry of "
+                                           "controllers"):
+        aa.loop_transfer(m, "A", [10.0, 100.0])
+    with pytest.raises(MachineError, match="critical speed map: bearing A is driven by an "
+                                           "entry of controllers"):
+        aa.critical_speed_map(m, [1e5, 1e6])
+    assert aa.sensitivity(m, "A", [10.0, 100.0]).S.shape == (2,)  # this one works

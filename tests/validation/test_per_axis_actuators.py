@@ -50,11 +50,24 @@ def biased_rig(i0_y: float = 3.0, full: bool = True, **changes) -> Machine:
 
 
 def test_an_actuator_given_per_axis_with_the_same_numbers_is_the_isotropic_model():
+    """Bit for bit: the plant's matrices, the spectrum, the sampled step and the offline
+    twin with the nonlinear law."""
+    from amb_model.plant import modal_plant
+
     iso = Machine.from_yaml(RIG)
     same = biased_rig(i0_y=2.5, full=False)
     assert all(b.actuator_isotropic for b in same.magnetic_bearings)
+    p, q = modal_plant(same), modal_plant(iso)
+    assert p.A_conj is None and p.B_current_conj is None
+    for k in ("A0", "A1", "B_current", "C_sensor"):
+        assert np.array_equal(getattr(p, k), getattr(q, k)), k
     for speed in (0.0, 1500.0):
         assert np.array_equal(aa.eigenvalues(same, speed), aa.eigenvalues(iso, speed))
+    assert np.array_equal(SampledPlant(same, 2e-5, 800.0)._F, SampledPlant(iso, 2e-5, 800.0)._F)
+    runs = [simulate(m, 2e-5, 300, initial_offset=5e-5 - 3e-5j, actuator_law="nonlinear")
+            for m in (same, iso)]
+    assert np.array_equal(runs[0].positions, runs[1].positions)
+    assert np.array_equal(runs[0].currents, runs[1].currents)
 
 
 @pytest.mark.parametrize("speed_rpm", [0.0, 9000.0])
@@ -246,3 +259,31 @@ def test_the_nonlinear_law_per_axis_uses_each_axis_bias():
 def test_an_analysis_that_cannot_take_biased_actuators_says_so():
     with pytest.raises(MachineError, match=r"magnetic_bearings\[0\].actuator.*critical speed"):
         aa.critical_speed_map(biased_rig(full=False), [1e5, 1e6, 1e7])
+
+
+def test_the_twin_clips_each_axis_at_its_own_current_limit():
+    d = biased_rig(full=False).model_dump(exclude_unset=True)
+    for b in d["magnetic_bearings"]:
+        b["actuator"]["x"]["max_current"], b["actuator"]["y"]["max_current"] = 1.0, 2.5
+    twin = Twin(Machine.from_dict(d), 2e-5)
+    twin.step(np.array([5.0, 5.0, -5.0, -5.0]))  # A.x, A.y, B.x, B.y
+    held = twin.plant._v[twin.plant._n:twin.plant._n + 2]  # the currents held this sample
+    assert np.array_equal(held, [1.0 + 2.5j, -1.0 - 2.5j])
+
+
+def test_the_auxiliary_bearing_force_goes_through_each_axis_ki():
+    """In contact, the twin turns the contact force into the current that gives it, axis
+    by axis: -ki_x i_x = f_x, -ki_y i_y = f_y (not one ki for both)."""
+    m = biased_rig(full=False)
+    twin = Twin(m, 2e-5)
+    twin.plant.x = rigid_offset_state(twin.plant, 2.6e-4 + 0.6e-4j)  # past the clearance
+    twin._outputs()
+    assert twin.watch.in_contact
+    z = twin._gap.copy()
+    f = twin._contact_force(z, np.abs(z))
+    twin.step(np.zeros(4))
+    held = twin.plant._v[twin.plant._n:twin.plant._n + 2]
+    (ki_x, _), (ki_y, _) = m.magnetic_bearings[0].axis_coefficients
+    want = -(f.real / ki_x) - 1j * (f.imag / ki_y)
+    assert held == pytest.approx(want, rel=1e-12)
+    assert abs(f[0].imag) > 0 and abs(f[0].real) > 0

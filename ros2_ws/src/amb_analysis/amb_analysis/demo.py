@@ -75,6 +75,10 @@ def summarise(machine: Machine) -> list[str]:
     lines += ["  " + stability_verdict(result),
               "  closed loop at rest (lowest mechanical modes):",
               "    " + mode_table(mech).replace("\n", "\n    ")]
+    direction = result.orbit_direction()
+    if direction is not None and all(direction[0, r["mode"]] == 0 for r in mech):
+        lines += ["    (x and y differ: at rest each orbit is a straight line; forward and",
+                  "    backward name the whirl each mode takes with speed)"]
     if ctrl:
         slowest = min(r["decay"] for r in ctrl)
         lines.append(f"    + {len(ctrl)} controller modes, slowest decay {slowest:.3g} 1/s")

@@ -243,6 +243,11 @@ def loop_transfer(machine: Machine, bearing: str, frequencies_hz, speed: float =
     """C, P, L of ``bearing``'s ``axis`` at spin ``speed`` [rad/s] on ``frequencies_hz``."""
     f = np.sort(arguments.sweep("frequencies_hz", frequencies_hz, positive=True))
     speed = arguments.value("speed", speed)
+    ctrl = machine.bearing(bearing).controller
+    if ctrl is None:
+        raise MachineError(f"loop_transfer: bearing {bearing} is driven by an entry of "
+                           "controllers, whose law spans several bearings: C and P of this "
+                           "axis alone are not defined (aa.sensitivity is)")
     A, B, C = broken_loop(machine, bearing, speed, axis)
     # modal form, once: C (sI - A)^-1 B = sum_k (C v_k)(w_k B) / (s - lambda_k); checked
     # against direct solves at a few frequencies below (falls back to solves if it drifts)
@@ -253,11 +258,6 @@ def loop_transfer(machine: Machine, bearing: str, frequencies_hz, speed: float =
     def L_direct(s):
         s = np.atleast_1d(np.asarray(s, dtype=complex))
         return np.array([-(C @ la.solve(x * eye - A, B, check_finite=False)) for x in s])
-    ctrl = machine.bearing(bearing).controller
-    if ctrl is None:
-        raise MachineError(f"loop_transfer: bearing {bearing} is driven by an entry of "
-                           "controllers, whose law spans several bearings: C and P of this "
-                           "axis alone are not defined (aa.sensitivity is)")
     law = controller_tf(ctrl.pid.model_dump() if ctrl.pid else None,
                         ctrl.tf.model_dump() if ctrl.tf else None)
 

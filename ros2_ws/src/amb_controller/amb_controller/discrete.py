@@ -14,7 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from .laws import channel_tf, controller_tf
 from .mimo import amplifier_bank, law_state_space
+from .realisation import realise
 from .transfer_function import StateSpace
 
 __all__ = ["METHODS", "DiscreteController", "DiscreteStateSpace", "combined",
@@ -110,8 +112,26 @@ def discrete_law(settings: dict, amplifiers: list[tuple[float, float]], dt: floa
     """A law of plain settings (:mod:`amb_controller.mimo`) then the amplifiers of its
     outputs (``(gain [A/V], tau [s])`` each, eq. 9), realised and discretised together with
     sample time ``dt`` [s]: sensor voltages [V] in, coil currents [A] out."""
-    law = law_state_space(settings).series(amplifier_bank(amplifiers))
+    if _one_channel(settings):
+        # a bearing's own law: the controller-and-amplifier transfer function realised at
+        # once (eq. 22), the same numbers as ever; any other law: its state space, then
+        # the amplifiers in series (the same transfer function for one channel)
+        c = settings["channels"][0]
+        try:
+            law = realise(channel_tf(controller_tf(c.get("pid"), c.get("tf")), *amplifiers[0]))
+        except ValueError as exc:
+            raise ValueError(f"channels[0].{exc}") from exc
+    else:
+        law = law_state_space(settings).series(amplifier_bank(amplifiers))
     return discretise(law, dt, method)
+
+
+def _one_channel(settings: dict) -> bool:
+    """One input, one channel, one output, unit matrices: a bearing's own SISO law."""
+    return ("state_space" not in settings and len(settings["inputs"]) == 1
+            and len(settings["outputs"]) == 1 and len(settings["channels"]) == 1
+            and np.array_equal(settings["input_matrix"], [[1.0]])
+            and np.array_equal(settings["output_matrix"], [[1.0]]))
 
 
 class DiscreteController:

@@ -24,10 +24,15 @@ from .transfer_function import StateSpace
 __all__ = ["amplifier_bank", "law_state_space"]
 
 
-def _matrix(rows, n_rows: int, n_cols: int) -> np.ndarray:
-    m = np.asarray(rows, dtype=float).reshape(n_rows, n_cols)
+def _matrix(rows, n_rows: int, n_cols: int, name: str) -> np.ndarray:
+    """``rows`` as an ``n_rows x n_cols`` float matrix (an empty one may be given as [])."""
+    m = np.asarray(rows, dtype=float)
+    if m.size == 0 and n_rows * n_cols == 0:
+        return np.zeros((n_rows, n_cols))
+    if m.shape != (n_rows, n_cols):
+        raise ValueError(f"{name}: must be {n_rows} x {n_cols}, got shape {m.shape}")
     if not np.all(np.isfinite(m)):
-        raise ValueError("law matrices: every entry must be finite")
+        raise ValueError(f"{name}: every entry must be finite")
     return m
 
 
@@ -40,16 +45,18 @@ def law_state_space(settings: dict) -> StateSpace:
     ss = settings.get("state_space")
     if ss is not None:
         n = len(ss["A"])
-        return StateSpace(_matrix(ss["A"], n, n), _matrix(ss["B"], n, n_in),
-                          _matrix(ss["C"], n_out, n), _matrix(ss["D"], n_out, n_in))
+        return StateSpace(_matrix(ss["A"], n, n, "state_space.A"),
+                          _matrix(ss["B"], n, n_in, "state_space.B"),
+                          _matrix(ss["C"], n_out, n, "state_space.C"),
+                          _matrix(ss["D"], n_out, n_in, "state_space.D"))
     parts = []
     for k, c in enumerate(settings["channels"]):
         try:
             parts.append(controller_tf(c.get("pid"), c.get("tf")).to_state_space())
         except ValueError as exc:
             raise ValueError(f"channels[{k}].{exc}") from exc
-    P = _matrix(settings["input_matrix"], len(parts), n_in)
-    Q = _matrix(settings["output_matrix"], n_out, len(parts))
+    P = _matrix(settings["input_matrix"], len(parts), n_in, "input_matrix")
+    Q = _matrix(settings["output_matrix"], n_out, len(parts), "output_matrix")
     A = la.block_diag(*[p.A for p in parts])
     B = la.block_diag(*[p.B for p in parts])
     C = la.block_diag(*[p.C for p in parts])

@@ -90,8 +90,8 @@ def blas_threads(n: int = 1) -> Iterator[None]:
     offline simulation runs so, to give the very numbers of the node processes (which run
     with one thread): a threaded product sums in another order, 1e-14 apart."""
     before = _thread_counts()
-    limit_blas_threads(n)
     try:
+        limit_blas_threads(n)
         yield
     finally:
         for path, count in before.items():

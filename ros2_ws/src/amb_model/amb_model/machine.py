@@ -722,21 +722,22 @@ class Machine(_Section):
         def numbers(law: ControlLaw) -> dict:
             return law.model_dump(exclude={"name", "inputs", "outputs"})
 
-        by_key: dict[tuple, ControlLaw] = {}
+        by_key: dict[tuple, int] = {}
         for i, law in enumerate(self.controllers):
             axes = {a[-1] for a in law.inputs + law.outputs}
             if len(axes) > 1:
                 raise ValueError(
                     f"controllers[{i}]: a law that mixes x and y axes (cross-axis feedback) is "
                     "not supported yet; give one law on x axes and its twin on the y axes")
-            by_key[key(law, axes.pop())] = law
+            by_key[key(law, axes.pop())] = i
         for i, law in enumerate(self.controllers):
             axis = law.inputs[0][-1]
-            twin = by_key.get(key(law, "y" if axis == "x" else "x"))
+            j = by_key.get(key(law, "y" if axis == "x" else "x"))
+            twin = None if j is None else self.controllers[j]
             if twin is None or numbers(twin) != numbers(law):
                 other = "y" if axis == "x" else "x"
                 why = ("has no twin" if twin is None
-                       else f"differs from its twin {twin.name!r}")
+                       else f"differs from its twin {twin.name!r} (controllers[{j}])")
                 raise ValueError(
                     f"controllers[{i}]: law {law.name!r} on the {axis} axes {why} on the "
                     f"{other} axes of the same bearings; laws that differ in x and y are not "
