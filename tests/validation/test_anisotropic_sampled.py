@@ -100,6 +100,29 @@ def test_the_sampled_loop_tends_to_the_continuous_loop_as_dt_goes_to_zero():
     assert e2 < 5e-3  # measured 2.2e-3 (and 8.7e-3 at 2e-5 s)
 
 
+def sampled_matrix_positions(m: Machine, dt: float, steps: int, offset: complex) -> np.ndarray:
+    """Measured displacements per axis (A.x, A.y, B.x, ...) of samples 0..steps from the
+    sampled loop's transition matrix alone, the rotor released at ``offset`` (rigid, at
+    rest): the reference of the offline twin. The matrix is that of ``[state,
+    conj(state)]`` when the machine differs in x and y."""
+    loop = SampledLoop(m, dt)
+    T = loop.matrix(0.0)
+    doubled = loop.sensed.A_conj is not None
+    n = T.shape[0] // 2 if doubled else T.shape[0]
+    plant = SampledPlant(m, dt)
+    x0 = np.zeros(n, dtype=complex)
+    x0[:plant.x.size] = rigid_offset_state(plant, offset)
+    z = np.concatenate([x0, x0.conj()]) if doubled else x0
+    gain = np.array([b.sensor.gain for b in m.magnetic_bearings])
+    Cv = loop.sensed.C_voltage / gain[:, None]  # what the twin reports: metres at the sensor
+    ref = []
+    for _ in range(steps + 1):
+        v = Cv @ z[:Cv.shape[1]]
+        ref.append(np.column_stack([v.real, v.imag]).ravel())
+        z = T @ z
+    return np.array(ref)
+
+
 def test_the_offline_twin_follows_the_sampled_loop_matrix_sample_for_sample():
     """The twin core and the controller bank (what the nodes run, linear law, answers in
     the same sample) against the doubled transition matrix of the sampled loop."""
@@ -108,20 +131,6 @@ def test_the_offline_twin_follows_the_sampled_loop_matrix_sample_for_sample():
     m = Machine.from_dict(d)
     dt, steps, offset = 2e-5, 300, 2e-5 - 1e-5j
     sim = simulate(m, dt, steps, initial_offset=offset)
-    loop = SampledLoop(m, dt)
-    T = loop.matrix(0.0)
-    n = T.shape[0] // 2
-    plant = SampledPlant(m, dt)
-    x0 = np.zeros(n, dtype=complex)
-    x0[:plant.x.size] = rigid_offset_state(plant, offset)
-    z = np.concatenate([x0, x0.conj()])
-    gain = np.array([b.sensor.gain for b in m.magnetic_bearings])
-    Cv = loop.sensed.C_voltage / gain[:, None]  # what the twin reports: metres at the sensor
-    ref = []
-    for _ in range(steps + 1):
-        v = Cv @ z[:Cv.shape[1]]
-        ref.append(np.column_stack([v.real, v.imag]).ravel())  # A.x, A.y, B.x, B.y
-        z = T @ z
-    ref = np.array(ref)
+    ref = sampled_matrix_positions(m, dt, steps, offset)
     assert sim.positions.shape == ref.shape
     assert np.max(np.abs(sim.positions - ref)) < 1e-9 * np.max(np.abs(ref))

@@ -39,13 +39,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_anisotropic_sampled import sampled_matrix_positions
 
 import amb_analysis as aa
 from amb_analysis.sampled_loop import SampledLoop
 from amb_analysis.simulate import simulate
 from amb_model.machine import Machine
-from amb_model.sampled import SampledPlant
-from amb_model.twin import rigid_offset_state
 
 COG_RIG = Path(__file__).parents[2] / "config" / "machines" / "rig_cog_control.yaml"
 PER_BEARING_RIG = COG_RIG.with_name("rig_two_bearing.yaml")
@@ -214,21 +213,7 @@ def test_the_offline_twin_with_a_mimo_law_follows_the_sampled_loop_matrix():
     m = Machine.from_dict(d)
     dt, steps, offset = 2e-5, 400, 2e-5 - 1e-5j
     sim = simulate(m, dt, steps, initial_offset=offset)
-    loop = SampledLoop(m, dt)
-    T = loop.matrix(0.0)  # of [state, conj(state)]: the actuators differ in x and y
-    n = T.shape[0] // 2
-    plant = SampledPlant(m, dt)
-    x0 = np.zeros(n, dtype=complex)
-    x0[:plant.x.size] = rigid_offset_state(plant, offset)
-    z = np.concatenate([x0, x0.conj()])
-    gain = np.array([b.sensor.gain for b in m.magnetic_bearings])
-    Cv = loop.sensed.C_voltage / gain[:, None]  # what the twin reports: metres at the sensor
-    ref = []
-    for _ in range(steps + 1):
-        v = Cv @ z[:Cv.shape[1]]
-        ref.append(np.column_stack([v.real, v.imag]).ravel())  # A.x, A.y, B.x, B.y
-        z = T @ z
-    ref = np.array(ref)
+    ref = sampled_matrix_positions(m, dt, steps, offset)  # of [state, conj(state)]
     assert sim.positions.shape == ref.shape
     assert np.max(np.abs(sim.positions - ref)) < 1e-9 * np.max(np.abs(ref))
     assert np.abs(ref[-1]).max() < 0.5 * np.abs(ref[0]).max()  # it levitates: the offset decays

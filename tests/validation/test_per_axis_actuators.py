@@ -21,10 +21,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.linalg as la
+from test_anisotropic_sampled import sampled_matrix_positions
 from test_anisotropic_supports import INJECTIONS, matched, real_xy_closed_loop, real_xy_matrices
 
 import amb_analysis as aa
-from amb_analysis.sampled_loop import SampledLoop
 from amb_analysis.simulate import simulate
 from amb_model.amb_element import bearing_elements
 from amb_model.loads import static_force, unbalance_force
@@ -218,21 +218,7 @@ def test_the_offline_twin_with_biased_actuators_follows_the_sampled_loop_matrix(
     m = biased_rig(full=False, gravity=False, unbalance=[])
     dt, steps, offset = 2e-5, 300, 2e-5 - 1e-5j
     sim = simulate(m, dt, steps, initial_offset=offset)
-    loop = SampledLoop(m, dt)
-    T = loop.matrix(0.0)
-    n = T.shape[0] // 2
-    plant = SampledPlant(m, dt)
-    x0 = np.zeros(n, dtype=complex)
-    x0[:plant.x.size] = rigid_offset_state(plant, offset)
-    z = np.concatenate([x0, x0.conj()])
-    gain = np.array([b.sensor.gain for b in m.magnetic_bearings])
-    Cv = loop.sensed.C_voltage / gain[:, None]
-    ref = []
-    for _ in range(steps + 1):
-        v = Cv @ z[:Cv.shape[1]]
-        ref.append(np.column_stack([v.real, v.imag]).ravel())
-        z = T @ z
-    ref = np.array(ref)
+    ref = sampled_matrix_positions(m, dt, steps, offset)
     assert np.max(np.abs(sim.positions - ref)) < 1e-9 * np.max(np.abs(ref))
     assert aa.discrete_eigenvalues(m, 0.0, dt).real.max() < 0
 
