@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from amb_analysis.simulate import make_pair, simulate
-from amb_controller.channel import ControllerBank, watchdog_expired, watchdog_stamp_ns
+from amb_controller.channel import ControllerBank, watchdog_expired
 from amb_model.actuator import pair_force
 from amb_model.machine import Machine
 from amb_model.twin import (
@@ -159,10 +159,3 @@ def test_a_bearing_without_negative_stiffness_needs_an_explicit_auxiliary_stiffn
         Twin(m, 1e-4)
     assert Twin(m, 1e-4, aux_stiffness=1e7)._k_aux.tolist() == [1e7, 1e7]
 
-
-def test_a_tripped_watchdog_stamps_its_zero_currents_off_the_sample_grid():
-    dt = 2e-5
-    assert watchdog_stamp_ns(1_234 * 20_000, dt) == 1_234 * 20_000 + 10_000
-    assert watchdog_stamp_ns(None, dt) == 10_000
-    # never a sample's stamp: half a period between two of them
-    assert watchdog_stamp_ns(7 * 20_000, dt) % 20_000 == 10_000

@@ -26,21 +26,13 @@ import numpy as np
 
 from .discrete import METHODS, DiscreteController, combined, discrete_law
 
-__all__ = ["ControllerBank", "watchdog_expired", "watchdog_stamp_ns", "bearing_settings_error"]
+__all__ = ["ControllerBank", "watchdog_expired", "bearing_settings_error"]
 
 
 def watchdog_expired(last_sample_time: float | None, now: float, timeout: float) -> bool:
     """True when no sensor sample arrived for more than ``timeout`` [s] (any clock, same
     units); ``last_sample_time`` None (never any sample) counts as expired."""
     return last_sample_time is None or now - last_sample_time > timeout
-
-
-def watchdog_stamp_ns(last_stamp_ns: int | None, dt: float) -> int:
-    """Stamp [ns] of the zero currents a tripped watchdog sends: half a period after the
-    last sample answered, off the sample grid in the rotor's own time, so it answers no
-    sample whatever clock the nodes use (a model counts it as a wrong stamp); 0 + dt/2
-    before any sample."""
-    return (last_stamp_ns or 0) + round(float(dt) * 1e9) // 2
 
 
 def bearing_settings_error(s: dict) -> str | None:

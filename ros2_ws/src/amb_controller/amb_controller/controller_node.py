@@ -7,8 +7,7 @@ sample answered). ``~/enable`` (std_srvs/SetBool) levitates or drops. Parameters
 it), ``dt`` (loop period the laws are discretised at [s]; 0 = the machine file's
 ``twin.dt``), ``method`` (tustin | zoh), ``gain_scale`` (live), ``enabled``,
 ``watchdog_timeout`` [s]: no sensor sample for that long resets the laws, sends zero
-current once (stamped half a period after the last sample answered: it answers no
-sample) and reports
+current once (stamped as the last answer, which a model ignores as a repeat) and reports
 ERROR on ``/diagnostics`` until samples return (``watchdog_trips`` counts the trips);
 ``allow_unstable``: run a law whose sampled loop at dt is unstable (refused otherwise).
 A bad value is refused with its reason and the node keeps what it had.
@@ -32,7 +31,6 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Header
 from std_srvs.srv import SetBool
 
 from amb_model.lockstep import TWIN_STATUS, SampleGate, stamp_ns
@@ -43,7 +41,7 @@ from amb_model.plausibility import log_plausibility
 from amb_model.subscription_wait import SubscriptionWait
 from amb_model.twin import controller_laws, controller_settings, runaway_bounds
 
-from .channel import ControllerBank, watchdog_expired, watchdog_stamp_ns
+from .channel import ControllerBank, watchdog_expired
 from .discrete import METHODS
 
 OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs levels, sent as bytes([level])
@@ -373,13 +371,9 @@ class ControllerNode(Node):
             self.watchdog_trips += 1
             self.gate.forget()  # a new model may start from stamp 0
             out = self._msg
-            # not an answer to any sample: half a period after the last one answered, never
-            # that sample's own stamp (a second answer to it with other currents)
-            t = watchdog_stamp_ns(self._answered_stamp, self.bank.dt)
-            out.header = Header(frame_id=out.header.frame_id)
-            out.header.stamp.sec, out.header.stamp.nanosec = divmod(t, 1_000_000_000)
+            # stamped as the last answer (a model has that answer and ignores this one as a
+            # repeat; a recorder keeps the first): a stamp of its own would name a sample
             out.effort = self.bank.zero().tolist()
-            self._answered_stamp = None  # the laws restarted: a repeated sample is new
             self._pub.publish(out)
             self.get_logger().error(
                 f"watchdog: no sensor data for {self.p['watchdog_timeout']} s, zero current")
