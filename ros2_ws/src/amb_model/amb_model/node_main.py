@@ -79,7 +79,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> None
     """Build the node with ``factory`` and spin it until shutdown.
 
     SIGUSR1 dumps every thread's stack to stderr (the node's log): supervisors send it to
-    a node that does not stop on SIGINT before they kill it, so a hang leaves its trace.
+    a node that does not stop on SIGINT before they kill it, so a hang leaves its trace; a
+    crash (SIGSEGV, SIGABRT, ...) dumps it too.
     A SIGINT whose KeyboardInterrupt lands in the error handling below (rclpy's own
     handler shut the context down first, so the spin raised something else, and the
     Python handler ran only then) is still a stop: the clean-up has run, exit 0.
@@ -91,6 +92,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> None
 
 
 def _run_node(factory: Callable[[], Node], args: list[str] | None) -> None:
+    faulthandler.enable(all_threads=True)  # a crash (SIGSEGV, SIGABRT) leaves its trace
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     use_loopback()  # the loopback Fast DDS profile unless the user chose one
     signal.signal(signal.SIGINT, _on_sigint)  # before rclpy.init: rclpy chains to it
