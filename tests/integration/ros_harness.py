@@ -151,6 +151,16 @@ class Probe:
         self.spin_until(lambda: sub.get_publisher_count() > 0, timeout,
                         f"a publisher of {topic}", watch=watch)
 
+    def reaches(self, publisher, topic: str, nodes: tuple[str, ...]) -> bool:
+        """True once ``publisher`` (ours, on ``topic``) has matched every subscriber the
+        graph lists for ``topic`` and those include each of ``nodes`` (node names). A
+        subscription of this probe on the same topic matches first, so a bare
+        ``get_subscription_count() > 0`` can pass before the node we mean to reach
+        matched (CI: the controller never saw injected messages)."""
+        subs = self.node.get_subscriptions_info_by_topic(topic)
+        names = {i.node_name for i in subs}
+        return set(nodes) <= names and publisher.get_subscription_count() >= len(subs)
+
     def spin_until(self, predicate, timeout: float, what: str = "condition",
                    watch: tuple[NodeProcess, ...] = ()) -> None:
         """Spin until ``predicate()``; fails early if a watched process has exited."""
@@ -200,6 +210,11 @@ def diagnostic_values(arr) -> dict[str, dict]:
         d.update({kv.key: kv.value for kv in st.values})
         out[st.name] = d
     return out
+
+
+def stamp_of(stamp) -> int:
+    """A ``builtin_interfaces/Time`` in integer nanoseconds."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def stamp_index(stamp, dt: float) -> int:

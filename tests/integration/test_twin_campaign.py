@@ -198,8 +198,10 @@ def test_hostile_messages_on_every_input_topic_are_rejected_by_reason_and_lose_n
 
     try:
         b.wait(_running(b, 300), what="300 steps")
-        b.wait(lambda: all(p.get_subscription_count() > 0 for p in pubs.values())
-               and speed.get_subscription_count() > 0, 30, "the injectors matched")
+        targets = {"/amb/currents": ("amb_model",), "/amb/sensors": ("amb_controller",)}
+        b.wait(lambda: all(b.probe.reaches(p, t, targets[t]) for t, p in pubs.items())
+               and b.probe.reaches(speed, "/amb/speed_command", ("amb_model",)), 30,
+               "the injectors matched the model and the controller")
         b.wait(lambda: b.sample_indices(), 30, "samples recorded")
         now_k = b.samples[-1][1]
         for pub in pubs.values():
@@ -329,7 +331,8 @@ def test_lockstep_waits_for_its_recorders_and_realtime_does_not(tmp_path):
         # the handshake sample is republished until acked: a late-matched probe gets it too
         b.wait(lambda: b.sample_indices() == [0], 30, "the handshake sample recorded")
         assert b.steps() == 0
-        b.wait(lambda: ack.get_subscription_count() > 0, 30, "the ack matched")
+        b.wait(lambda: b.probe.reaches(ack, "/amb/recorder_ack", ("amb_model",)), 30,
+               "the ack matched the model")
         send(0)
         b.wait(lambda: max(b.sample_indices()) == 50 and b.latest(cb.TWIN)["state"] ==
                "waiting_for_recorders", 30, "50 samples ahead of the ack")

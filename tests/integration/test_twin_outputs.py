@@ -16,6 +16,7 @@ pytest.importorskip("rclpy")
 
 import ros_harness as rh  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 
@@ -25,7 +26,10 @@ def test_orbit_recording_reads_back_with_every_sample_of_each_bearing(tmp_path):
     dom = rh.new_domain_id()
     env = rh.ros_env(tmp_path, dom)
     probe = rh.Probe(dom)
-    sensors = probe.record(JointState, "/amb/sensors", keep=lambda m: list(m.position))
+    sensors = probe.record(JointState, "/amb/sensors",
+                           keep=lambda m: (rh.stamp_of(m.header.stamp), list(m.position)))
+    acks = probe.record(Header, "/amb/recorder_ack",
+                        keep=lambda m: (m.frame_id, rh.stamp_of(m.stamp)))
     rrd = tmp_path / "out" / "orbits.rrd"
     viewer = rh.NodeProcess("amb_analysis.orbit_viewer", {"output": str(rrd)}, tmp_path, env)
     ctrl = rh.NodeProcess("amb_controller.controller_node", {"machine": str(rh.MACHINE)},
@@ -38,11 +42,16 @@ def test_orbit_recording_reads_back_with_every_sample_of_each_bearing(tmp_path):
                                {"machine": str(rh.MACHINE), "max_steps": n, "min_subscribers": 3,
                                 "initial_offset": [1e-4, -1e-4]}, tmp_path, env)
         probe.spin_until(lambda: len(sensors) >= n, 60, "samples", watch=(model, viewer))
+        # the viewer may still be taking samples when the last one reaches us: stop it only
+        # once it has acknowledged (stored) the newest one (a CI run stopped it 20 behind)
+        last = sensors[-1][0]
+        probe.spin_until(lambda: any(a == ("orbit_viewer", last) for a in acks), 60,
+                         "the viewer's ack of the last sample", watch=(viewer,))
     finally:
         codes = [p.stop() for p in (model, viewer, ctrl) if p]
         probe.close()
     assert codes[1] == 0, viewer.output()
-    y = np.array(sensors) * 1e6
+    y = np.array([v for _, v in sensors]) * 1e6
     chunks = list(rr_chunk.RrdReader(str(rrd)).stream().to_chunks())
     found = {}
     for c in chunks:
