@@ -12,7 +12,9 @@ import os
 import random
 import signal
 import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -96,3 +98,40 @@ def test_every_node_exits_0_on_sigint_every_time(tmp_path, kind):
     print({n: f"{c.count(0)} of {len(c)} exit 0" for n, c in per_node.items()})
     assert not failures, "\n".join(failures)
     assert all(len(c) == STOPS for c in per_node.values()), per_node
+
+
+SIGINT_RACE_STOPS = 20
+
+
+def test_a_sigint_never_meets_a_guard_condition_being_destroyed(tmp_path):
+    """rclpy triggers every SIGINT guard condition from a thread of its own while the node's
+    ``close()`` destroys them; run_node waits for that thread first. A node holding 300
+    such conditions (tests/integration/sigint_guards_node.py) is stopped by SIGINT
+    SIGINT_RACE_STOPS times: each exits 0. Measured without the wait: 6 of 40 such stops
+    died (SIGSEGV or SIGABRT), so 20 clean stops would happen by chance 1 time in 26."""
+    env = rh.ros_env(tmp_path, rh.new_domain_id())
+    here = str(Path(__file__).parent)
+    env["PYTHONPATH"] = os.pathsep.join([here, env["PYTHONPATH"]])
+    failures = []
+    for i in range(SIGINT_RACE_STOPS):
+        log = tmp_path / f"guards_{i}.log"
+        with log.open("w") as out:
+            proc = subprocess.Popen([sys.executable, "-m", "sigint_guards_node"], env=env,
+                                    cwd=tmp_path, stdout=out, stderr=subprocess.STDOUT)
+            try:
+                deadline = time.monotonic() + 60
+                while "guard conditions" not in log.read_text(errors="replace"):
+                    assert proc.poll() is None, log.read_text(errors="replace")
+                    assert time.monotonic() < deadline, "the node did not start in 60 s"
+                    time.sleep(0.02)
+                time.sleep(0.05)
+                proc.send_signal(signal.SIGINT)
+                code = proc.wait(timeout=30)
+            finally:
+                if proc.poll() is None:
+                    proc.kill()
+                    proc.wait()
+        text = log.read_text(errors="replace")
+        if code != 0 or "closed" not in text:
+            failures.append(f"stop {i}: exit {code}\n{text[-1500:]}")
+    assert not failures, "\n".join(failures)

@@ -101,3 +101,26 @@ def test_a_sigint_that_lands_in_the_error_handling_is_still_a_clean_stop(monkeyp
         node_main._stopping.clear()
     assert closed == [True] and calls
     assert not real_ok()  # the context was shut down
+
+
+class _Context:
+    """ok() is True for the first ``n`` calls (rclpy's signal thread still busy)."""
+
+    def __init__(self, n: float) -> None:
+        self.n, self.calls = n, 0
+
+    def ok(self) -> bool:
+        self.calls += 1
+        return self.calls <= self.n
+
+
+def test_after_a_sigint_close_waits_until_the_context_is_shut_down(monkeypatch):
+    from amb_model import node_main
+
+    monkeypatch.setattr(node_main, "_stopping", node_main.threading.Event())
+    ctx = _Context(5)
+    assert node_main.settle_sigint(ctx) and ctx.calls == 0  # no SIGINT: nothing to wait for
+    node_main._stopping.set()
+    assert node_main.settle_sigint(ctx) and ctx.calls == 6  # polled until ok() went False
+    stuck = _Context(float("inf"))
+    assert node_main.settle_sigint(stuck, timeout=0.05) is False and stuck.calls > 1  # bounded

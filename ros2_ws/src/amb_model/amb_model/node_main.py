@@ -4,7 +4,9 @@
 AMB_EXECUTOR=events; the multi-threaded one stalls here), spin with ``spin_once`` (or
 the node's own ``run(executor)`` loop, as the model and the controller have), then a
 clean shutdown on Ctrl-C / SIGINT: ``close()`` if the node has one, ``destroy_node()``,
-``rclpy.try_shutdown()``, exit status 0.
+``rclpy.try_shutdown()``, exit status 0. After a SIGINT, ``close()`` waits for rclpy's
+signal thread to finish with it (:func:`settle_sigint`): destroying a SIGINT guard
+condition while that thread triggers it was the nodes' rare SIGSEGV at stop.
 
 Why SIGINT is tracked here: rclpy's signal handler shuts the context down
 asynchronously and then raises KeyboardInterrupt through Python's handler, wherever the
@@ -24,6 +26,7 @@ import faulthandler
 import os
 import signal
 import threading
+import time
 from collections.abc import Callable
 
 import rclpy
@@ -41,6 +44,30 @@ BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_TH
 def stopping() -> bool:
     """True once this process got SIGINT (its node is shutting down)."""
     return _stopping.is_set()
+
+
+SIGINT_SETTLE = 2.0  # longest wait for rclpy's signal thread after a SIGINT [s]
+
+
+def settle_sigint(context, timeout: float = SIGINT_SETTLE) -> bool:
+    """After a SIGINT, wait until rclpy's signal thread is done with it; True if it was.
+
+    rclpy answers SIGINT on a thread of its own: it triggers every registered SIGINT guard
+    condition (each executor's, each :class:`~amb_model.subscription_wait.SubscriptionWait`'s),
+    then shuts the contexts down. A guard condition destroyed while that thread walks the
+    list is used after it was freed (SIGSEGV; the fault is on that thread, so faulthandler
+    shows only the main thread, wherever it was). The contexts are shut down after the
+    walk, so once ``context.ok()`` is False no guard condition is in use and ``close()``
+    may destroy them. Without a SIGINT (the node ended by itself) there is nothing to wait
+    for. ``timeout`` [s] bounds the wait should rclpy's handler not be installed."""
+    if not _stopping.is_set():
+        return True
+    deadline = time.monotonic() + timeout
+    while context.ok():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.001)
+    return True
 
 
 def _on_sigint(signum, frame) -> None:  # noqa: ANN001 - signal handler signature
@@ -117,6 +144,7 @@ def _run_node(factory: Callable[[], Node], args: list[str] | None) -> None:
             raise
     finally:
         try:
+            settle_sigint(rclpy.get_default_context())  # before a guard condition goes
             if node is not None:
                 close = getattr(node, "close", None)
                 if close is not None:

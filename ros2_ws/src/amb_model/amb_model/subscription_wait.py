@@ -62,10 +62,10 @@ class SubscriptionWait:
         return self.take_all()
 
     def close(self) -> None:
-        """Release the wait set, then its guard condition: the container before what it
-        holds (the wait set kept the guard condition of its last wait; destroying that one
-        first left the wait set pointing at a freed condition, a suspect of the model's
-        rare SIGSEGV at stop)."""
+        """Release the wait set, then its guard condition (the container before what it
+        holds). After a SIGINT, call it only once rclpy's signal thread is done
+        (:func:`amb_model.node_main.settle_sigint`, which :func:`~amb_model.node_main.run_node`
+        does): that thread triggers the guard condition destroyed here."""
         self._wait_set.clear_entities()
         self._wait_set.destroy_when_not_in_use()
         self._sigint.destroy()
