@@ -107,7 +107,7 @@ install/.stamp: $(VENV)/.stamp $(PKG_FILES)
 demo: setup
 	$(PY) -m amb_analysis.demo config/machines
 	$(PY) -m amb_bringup.twin_demo config/machines/rig_two_bearing.yaml --out out
-	$(PY) -m amb_bringup.realtime_run examples/rig_1khz.yaml --seconds 10 --out out/realtime
+	$(PY) -m amb_bringup.realtime_run examples/rig_1khz_sprung.yaml --seconds 10 --out out/realtime
 
 # The paper's motor through the nodes (20 000 samples at the 100 us period it picks).
 demo-paper: setup

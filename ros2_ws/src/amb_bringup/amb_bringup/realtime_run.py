@@ -247,7 +247,8 @@ def measure(machine_path: Path, seconds: float, dt: float | None = None,
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m amb_bringup.realtime_run",
                                  description=__doc__.splitlines()[0])
-    ap.add_argument("machine", nargs="?", type=Path, default=Path("examples/rig_1khz.yaml"))
+    ap.add_argument("machine", nargs="?", type=Path,
+                    default=Path("examples/rig_1khz_sprung.yaml"))
     ap.add_argument("--seconds", type=float, default=10.0, help="measured window [s]")
     ap.add_argument("--dt", type=float, default=0.0,
                     help="sample period [s] (default: the machine file's twin.dt)")
