@@ -1,4 +1,4 @@
-"""Calibrate a reconstructed rotor to the numerical example of the paper (issue 5).
+"""Calibrate a reconstructed rotor to the numerical example of the paper.
 
 The paper (Genta et al., see docs/paper/README.md, "NUMERICAL EXAMPLE") gives results
 but neither the geometry nor the controller gains of its electric motor on a five-axis
@@ -28,6 +28,7 @@ Run: ``PYTHONPATH=... .venv/bin/python tools/calibrate_paper.py`` (< 1 min; ``--
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 from pathlib import Path
@@ -640,7 +641,18 @@ def write_md(p0, p, values, log_lines, path: Path = MD_PATH) -> Path:
     return path
 
 
-def main() -> int:
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(prog="python tools/calibrate_paper.py",
+                                 description=__doc__.split("\n\n")[0],
+                                 epilog="the calibration is described in docs/paper/calibration.md")
+    ap.add_argument("--from-scratch", action="store_true",
+                    help="fit the rigid 2-DOF model first instead of starting from X_START")
+    ap.add_argument("--initial", action="store_true",
+                    help="print the initial layout's values against the targets and exit")
+    return ap.parse_args(argv)
+
+
+def main(args: argparse.Namespace) -> int:
     t0 = time.time()
     log_lines: list[str] = []
 
@@ -648,7 +660,7 @@ def main() -> int:
         print(msg, flush=True)
         log_lines.append(msg)
 
-    if "--from-scratch" in sys.argv:
+    if args.from_scratch:
         rigid, loop = fit_rigid(log=log)
         log("  2-DOF result: " + ", ".join(f"{k} {v:.4g}" for k, v in {**rigid, **loop}.items()))
         x = fit(fit_layout(rigid, loop, log=log), STAGES_SCRATCH, log=log)
@@ -670,9 +682,11 @@ def main() -> int:
     return 0
 
 
-if __name__ == "__main__" and "--initial" in sys.argv:
-    v = evaluate(dict(zip(NAMES, X0, strict=True)))
-    for key, target, unit, _tol, _desc in TARGETS:
-        print(f"{key:14s} {target:10.4g} {v.get(key, np.nan):10.4g} {unit}")
-elif __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":
+    cli = parse_args()
+    if cli.initial:
+        v = evaluate(dict(zip(NAMES, X0, strict=True)))
+        for key, target, unit, _tol, _desc in TARGETS:
+            print(f"{key:14s} {target:10.4g} {v.get(key, np.nan):10.4g} {unit}")
+    else:
+        sys.exit(main(cli))

@@ -7,6 +7,7 @@ retained-modes study). Reads the YAML only; the calibration is tools/calibrate_p
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -122,7 +123,9 @@ def retained_modes(machine, counts, speeds):
     return rows
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    argparse.ArgumentParser(prog="python tools/paper_report.py",
+                            description=__doc__.split("\n\n")[0]).parse_args(argv)
     OUT.mkdir(parents=True, exist_ok=True)
     m = Machine.from_yaml(ROOT / "config" / "machines" / "five_axis_motor.yaml")
     full = m.with_model(n_modes=None)

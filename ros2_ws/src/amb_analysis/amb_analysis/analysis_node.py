@@ -31,7 +31,7 @@ from amb_analysis.sensitivity import sensitivity_axes
 from amb_analysis.units import RPM
 from amb_model.machine import BEARING_NAME, Machine
 from amb_model.node_main import run_node
-from amb_model.node_parameters import Limit, declare, refusal
+from amb_model.node_parameters import Limit, declare, refusal, usage
 from amb_model.plausibility import log_plausibility
 
 PARAMETERS = {
@@ -192,7 +192,7 @@ class AnalysisNode(Node):
 
 
 def main(args=None) -> None:
-    run_node(AnalysisNode, args)
+    run_node(AnalysisNode, args, usage("amb_analysis.analysis_node", __doc__, PARAMETERS, LIMITS))
 
 
 if __name__ == "__main__":

@@ -4,11 +4,13 @@ For each YAML file: the rotor (nodes, mass, bearings), the first natural frequen
 the free-free rotor and of the rotor on its passive supports, and, with magnetic
 bearings, the closed-loop modes at rest, the stability verdict and critical speeds over
 0..20 000 rpm (41 speeds) and each bearing's sensitivity peak and ISO 14839-3 zone.
-A file that does not load is reported and skipped. Prints only; exits 0.
+A file that does not load is reported and skipped. Prints only; exits 0 (2 when the
+folder does not exist).
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -93,8 +95,14 @@ def summarise(machine: Machine) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    folder = Path(argv[0] if argv else "config/machines")
+    ap = argparse.ArgumentParser(prog="python -m amb_analysis.demo",
+                                 description=__doc__.split("\n\n")[0].split(": ")[0],
+                                 epilog="machine files: docs/machine_file.md")
+    ap.add_argument("folder", nargs="?", type=Path, default=Path("config/machines"),
+                    help="folder of machine files (*.yaml, *.yml)")
+    folder = ap.parse_args(argv).folder
+    if not folder.is_dir():
+        ap.error(f"{folder}: not a folder")
     files = sorted([*folder.glob("*.yaml"), *folder.glob("*.yml")])
     if not files:
         print(f"no machine files (*.yaml) in {folder}")

@@ -33,7 +33,7 @@ from std_msgs.msg import Float64
 
 from amb_model.machine import Machine
 from amb_model.node_main import run_node
-from amb_model.node_parameters import Limit, declare
+from amb_model.node_parameters import Limit, declare, usage
 
 from .orbit_layout import (
     OrbitTraces,
@@ -254,7 +254,7 @@ class OrbitViewer(Node):
 
 
 def main(args=None) -> None:
-    run_node(OrbitViewer, args)
+    run_node(OrbitViewer, args, usage("amb_analysis.orbit_viewer", __doc__, PARAMETERS, LIMITS))
 
 
 if __name__ == "__main__":

@@ -29,7 +29,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Header
 
 from amb_analysis.recorder_ack import SENSOR_QOS, RecorderAck
-from amb_model.node_parameters import Limit, declare
+from amb_model.node_main import wants_help
+from amb_model.node_parameters import Limit, declare, usage
 
 from .bag_file import TOPICS, BagFile, header_stamp_ns
 
@@ -96,6 +97,9 @@ class BagRecorder(Node):
 
 
 def main(args=None) -> None:
+    if wants_help(args):
+        print(usage("amb_bringup.bag_recorder", __doc__, PARAMETERS, LIMITS))
+        return
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = []

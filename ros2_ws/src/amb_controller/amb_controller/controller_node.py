@@ -36,7 +36,7 @@ from std_srvs.srv import SetBool
 from amb_model.lockstep import TWIN_STATUS, SampleGate, stamp_ns
 from amb_model.machine import Machine
 from amb_model.node_main import run_node
-from amb_model.node_parameters import Limit, declare, refusal
+from amb_model.node_parameters import Limit, declare, refusal, usage
 from amb_model.plausibility import log_plausibility
 from amb_model.subscription_wait import SubscriptionWait
 from amb_model.twin import controller_laws, controller_settings, runaway_bounds
@@ -463,7 +463,8 @@ class ControllerNode(Node):
 
 
 def main(args=None) -> None:
-    run_node(ControllerNode, args)
+    run_node(ControllerNode, args,
+             usage("amb_controller.controller_node", __doc__, PARAMETERS, LIMITS))
 
 
 if __name__ == "__main__":

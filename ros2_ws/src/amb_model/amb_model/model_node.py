@@ -44,7 +44,7 @@ from std_srvs.srv import Trigger
 from .lockstep import POLICIES, TWIN_STATUS, ModelProtocol, stamp_ns
 from .machine import Machine
 from .node_main import run_node
-from .node_parameters import Limit, declare, refusal
+from .node_parameters import Limit, declare, refusal, usage
 from .plausibility import log_plausibility
 from .realtime import DeadlineLoop, computation_delay, percentiles_us, realtime_budget, step_times
 from .subscription_wait import SubscriptionWait
@@ -647,7 +647,7 @@ class ModelNode(Node):
 
 
 def main(args=None) -> None:
-    run_node(ModelNode, args)
+    run_node(ModelNode, args, usage("amb_model.model_node", __doc__, PARAMETERS, LIMITS))
 
 
 if __name__ == "__main__":

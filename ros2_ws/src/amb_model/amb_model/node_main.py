@@ -25,6 +25,7 @@ from __future__ import annotations
 import faulthandler
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -102,8 +103,18 @@ def make_executor(kind: str | None = None, context=None):
     return SingleThreadedExecutor(context=context)
 
 
-def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> None:
-    """Build the node with ``factory`` and spin it until shutdown.
+def wants_help(args: list[str] | None = None) -> bool:
+    """True if ``-h`` or ``--help`` comes before ``--ros-args`` in ``args`` (the command
+    line without the program name; ``sys.argv[1:]`` when None)."""
+    argv = sys.argv[1:] if args is None else list(args)
+    own = argv[:argv.index("--ros-args")] if "--ros-args" in argv else argv
+    return "-h" in own or "--help" in own
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None,
+             help_text: str | None = None) -> None:
+    """Build the node with ``factory`` and spin it until shutdown; with ``-h``/``--help``
+    on the command line print ``help_text`` instead and return (exit status 0).
 
     SIGUSR1 dumps every thread's stack to stderr (the node's log): supervisors send it to
     a node that does not stop on SIGINT before they kill it, so a hang leaves its trace; a
@@ -112,6 +123,9 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> None
     handler shut the context down first, so the spin raised something else, and the
     Python handler ran only then) is still a stop: the clean-up has run, exit 0.
     """
+    if help_text is not None and wants_help(args):
+        print(help_text)
+        return
     try:
         _run_node(factory, args)
     except KeyboardInterrupt:

@@ -22,7 +22,7 @@ from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-__all__ = ["Limit", "declare", "refusal", "check_value", "values"]
+__all__ = ["Limit", "declare", "refusal", "check_value", "values", "usage"]
 
 
 @dataclass(frozen=True)
@@ -170,3 +170,30 @@ def refusal(new: dict[str, Any], parameters: dict[str, tuple], limits: dict[str,
         if reason:
             return reason
     return None
+
+
+def usage(module: str, doc: str, parameters: dict[str, tuple],
+          limits: dict[str, Limit]) -> str:
+    """The ``--help`` text of node ``module`` (``pkg.node``): the first paragraph of its
+    docstring ``doc``, how parameters are given, and one line per parameter (default,
+    range or choices, read-only, description)."""
+    pkg, _, node = module.rpartition(".")
+    first = doc.strip().split("\n\n")[0]
+    lines = [f"usage: python -m {module} --ros-args [-p NAME:=VALUE ...] "
+             "[--params-file FILE]",
+             f"       (ros2 run {pkg} {node} on a full ROS install)", "", first, "",
+             "parameters (docs/twin_contract.md, docs/machine_file.md):"]
+    width = max(map(len, parameters))
+    for name, entry in parameters.items():
+        default, text = entry[0], entry[1]
+        limit = limits.get(name) or Limit()
+        extra = []
+        if limit.lo is not None and limit.hi is not None:
+            extra.append(f"{limit.lo:g}..{limit.hi:g}" + (" integer" if limit.integer else ""))
+        if limit.choices:
+            extra.append("one of " + "|".join(limit.choices))
+        if limit.read_only:
+            extra.append("read-only")
+        more = f" [{', '.join(extra)}]" if extra else ""
+        lines.append(f"  {name:<{width}}  {default!r}{more}: {text}")
+    return "\n".join(lines)
