@@ -70,11 +70,18 @@ def test_model_sigkill_and_restart_while_the_controller_runs(tmp_path):
     m1 = b.model(name="model1")
     try:
         b.wait(_running(b, 300), what="300 steps of the first model")
+        c0 = len(b.currents)  # the first answers may be zero (rotor centred), not these
         m1.kill()
         b.nodes.remove(m1)
         n0 = len(b.diags)
         b.wait(lambda: any(s["level"] == cb.ERROR and "watchdog" in s["message"]
                            for s in b.statuses(cb.CTRL, n0)), 30, "the controller's watchdog")
+        # the zero currents went out once, stamped as the last answer (a model ignores it as
+        # a repeat, a recorder keeps the first), and the trip is counted
+        b.wait(lambda: any(not any(v) for _, v in b.currents[c0:]), 30, "the zero currents")
+        i = next(j for j in range(c0, len(b.currents)) if not any(b.currents[j][1]))
+        assert b.currents[i][0] == b.currents[i - 1][0] and any(b.currents[i - 1][1])
+        assert b.latest(cb.CTRL)["watchdog_trips"] == "1"
         s0 = len(b.sensors)
         # the probe too must be matched before sample 0, or the recording may start later
         m2 = b.model(name="model2", min_subscribers=2)

@@ -88,11 +88,15 @@ def test_each_output_is_clipped_at_its_own_limit_and_the_law_holds_while_driven_
     y = np.tile([3e-4, 1e-4, 1e-4, 0.0], (400, 1))  # a large offset: the integrators run
     u = np.array([bank.step(yk).copy() for yk in y]).reshape(-1, 2, 2)
     unlimited = np.array([free.step(yk).copy() for yk in y]).reshape(-1, 2, 2)
-    assert np.abs(u[:, 0]).max() == pytest.approx(0.5) and np.abs(u[:, 1]).max() <= 2.0
-    assert np.abs(unlimited[:, 0]).max() > 0.5  # the limit did something
-    # clamping: the saturated axis's state held, so it is behind the unlimited law's
+    # (sample, bearing, axis): bearing A at its 0.5 A on both axes, bearing B at its own
+    # 2.0 A on x (not A's limit), and on y below it (the unlimited law asks 0.87 A there)
+    assert np.abs(u[:, 0]).max(axis=0) == pytest.approx([0.5, 0.5], abs=1e-15)
+    assert np.abs(u[:, 1, 0]).max() == pytest.approx(2.0, abs=1e-15)
+    assert 0.5 < np.abs(unlimited[:, 1, 0]).max() and np.abs(unlimited[:, 0]).max() > 2.0
+    # clamping per axis: on each axis an output is past its limit from the first sample,
+    # so that axis's law state is held at its start, while the unlimited law's moved
     law, ref = bank.controller, free.controller
-    assert np.abs(law.state[:, 0]).max() < np.abs(ref.state[:, 0]).max()
+    assert not law.state.any() and np.abs(ref.state).min(axis=0).min() > 0
 
 
 @pytest.mark.parametrize(("laws", "message"), [

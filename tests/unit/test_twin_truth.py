@@ -122,6 +122,13 @@ def test_an_unlimited_drive_is_a_runaway_fault_and_reset_recovers():
         [RUNAWAY_ABSOLUTE] * 2
     assert runaway_bounds(Machine.from_yaml(TEST_MACHINE)).tolist() == \
         [RUNAWAY_FACTOR * 2.5e-4] * 2
+    # per axis, one actuator with its air gap and one by coefficients: the known gap
+    d = yaml.safe_load(TEST_MACHINE.read_text())
+    for b in d["magnetic_bearings"]:
+        del b["clearance"]
+        b["actuator"] = {"x": {"K": 2.5e-6, "i0": 2.0, "c": 4.0e-4},
+                         "y": {"ki": 80.0, "ks": 3.2e5}}
+    assert runaway_bounds(Machine.from_dict(d)).tolist() == [RUNAWAY_GAP_SHARE * 4e-4] * 2
 
 
 def test_without_a_clearance_the_report_says_so_and_a_dropped_rotor_faults_at_the_bound():

@@ -269,7 +269,7 @@ def test_the_auxiliary_bearing_force_goes_through_each_axis_ki():
     f = twin._contact_force(z, np.abs(z))
     twin.step(np.zeros(4))
     held = twin.plant._v[twin.plant._n:twin.plant._n + 2]
-    (ki_x, _), (ki_y, _) = m.magnetic_bearings[0].axis_coefficients
-    want = -(f.real / ki_x) - 1j * (f.imag / ki_y)
+    ki = np.array([b.axis_coefficients[:, 0] for b in m.magnetic_bearings])  # (bearing, axis)
+    want = -(f.real / ki[:, 0]) - 1j * (f.imag / ki[:, 1])
     assert held == pytest.approx(want, rel=1e-12)
     assert abs(f[0].imag) > 0 and abs(f[0].real) > 0

@@ -262,7 +262,8 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], laws: list[LawLoop],
 
 def closed_loop(machine: Machine, gain: float = 1.0, anisotropic: bool = False) -> ClosedLoop:
     """Build A_CL(Omega) for a machine: assembly, reduction and realisation, once.
-    ``anisotropic``: the caller takes supports that differ in x and y (``A_conj``)."""
+    ``anisotropic``: the caller takes supports or actuators that differ in x and y
+    (``A_conj``)."""
     # A machine without magnetic bearings gives the mechanical model alone (no loop states).
     plant = modal_plant(machine, bearings=True, anisotropic=anisotropic)
     loops, laws = machine_loops(machine)

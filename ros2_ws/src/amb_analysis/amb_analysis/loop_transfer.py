@@ -246,8 +246,10 @@ def loop_transfer(machine: Machine, bearing: str, frequencies_hz, speed: float =
     ctrl = machine.bearing(bearing).controller
     if ctrl is None:
         raise MachineError(f"loop_transfer: bearing {bearing} is driven by an entry of "
-                           "controllers, whose law spans several bearings: C and P of this "
-                           "axis alone are not defined (aa.sensitivity is)")
+                           "controllers, whose law spans several bearings: the split of "
+                           "this axis's loop into a controller C and a plant P is not "
+                           "defined (its broken loop is: loop_transfer.broken_loop, "
+                           "aa.sensitivity)")
     A, B, C = broken_loop(machine, bearing, speed, axis)
     # modal form, once: C (sI - A)^-1 B = sum_k (C v_k)(w_k B) / (s - lambda_k); checked
     # against direct solves at a few frequencies below (falls back to solves if it drifts)

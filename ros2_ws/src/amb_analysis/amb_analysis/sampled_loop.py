@@ -36,7 +36,7 @@ def sampled_loop_matrix(step: SampledStep, C_voltage: np.ndarray,
     """Closed-loop transition matrix of plant step, discrete laws and a pure delay.
 
     ``wiring``: each law's (input bearings, output bearings); None: law j serves bearing j.
-    With supports that differ in x and y (``step.Ad_conj``), the matrix of
+    With supports or actuators that differ in x and y (``step.Ad_conj``), the matrix of
     ``[state, conj(state)]``: ``[[T, T_conj], [conj(T_conj), conj(T)]]``, where ``T_conj``
     carries the plant's ``Ad_conj conj(x) + Bd_conj conj(i)`` (the laws are real, so the
     conjugate loop is the same loop). Its eigenvalues are the real sampled loop's."""

@@ -10,7 +10,9 @@ Settings (``amb_model.control_laws.Law.settings``)::
 
 The law maps the inputs' sensor voltages [V] to the outputs' amplifier commands [V]. A
 bearing's own PID/TF law is the case of one input, one channel and one output with unit
-matrices, realised by the very same code.
+matrices; the closed loop realises it here like any other law, the controller bank from
+its controller-and-amplifier transfer function (``amb_controller.discrete.discrete_law``,
+kept bit for bit from before the laws were general).
 """
 
 from __future__ import annotations

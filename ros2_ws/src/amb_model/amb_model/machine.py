@@ -101,7 +101,7 @@ MAX_ELEMENTS = 1000  # rotor elements after splitting (a dense eigenproblem of 4
 MAX_ITEMS = 1000  # entries of any list section
 MAX_BEARINGS = 32
 MAX_TF_ORDER = 12
-MAX_LAW_STATES = 64  # states of a state-space law
+MAX_LAW_STATES = 64  # rows and columns of a law's matrices, channels of one law
 # a control axis "bearing.axis": the bearing's name, then x or y
 AXIS_NAME = r"^[A-Za-z][A-Za-z0-9_]{0,31}\.[xy]$"
 # bearing names become file names (sensitivity_<name>.csv), topic labels (<name>.x) and
@@ -533,8 +533,7 @@ class MagneticBearing(_Section):
 
     @model_validator(mode="after")
     def _clearance_inside_the_gap(self) -> MagneticBearing:
-        gaps = [a.c for a in self.axis_actuators if a.c is not None]
-        c = min(gaps) if gaps else None
+        c = self.air_gap
         if self.clearance is not None and c is not None and self.clearance >= c:
             raise ValueError(f"clearance: the auxiliary bearing clearance {self.clearance:g} m "
                              f"must be smaller than the magnetic air gap c = {c:g} m (the "
@@ -547,6 +546,12 @@ class MagneticBearing(_Section):
         axis)."""
         a = self.actuator
         return (a.x, a.y) if isinstance(a, ActuatorAxes) else (a, a)
+
+    @property
+    def air_gap(self) -> float | None:
+        """The smallest magnetic air gap ``c`` [m] its actuators give (None if none does)."""
+        gaps = [a.c for a in self.axis_actuators if a.c is not None]
+        return min(gaps) if gaps else None
 
     @property
     def axis_coefficients(self) -> np.ndarray:
@@ -740,8 +745,8 @@ class Machine(_Section):
                        else f"differs from its twin {twin.name!r} (controllers[{j}])")
                 raise ValueError(
                     f"controllers[{i}]: law {law.name!r} on the {axis} axes {why} on the "
-                    f"{other} axes of the same bearings; laws that differ in x and y are not "
-                    "supported yet (give the same law on both axes)")
+                    f"{other} axes of the same bearings in the same order; laws that differ "
+                    "in x and y are not supported yet (give the same law on both axes)")
 
     # --- construction ---------------------------------------------------------------------
 

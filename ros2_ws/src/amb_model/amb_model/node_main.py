@@ -60,7 +60,9 @@ def settle_sigint(context, timeout: float = SIGINT_SETTLE) -> bool:
     shows only the main thread, wherever it was). The contexts are shut down after the
     walk, so once ``context.ok()`` is False no guard condition is in use and ``close()``
     may destroy them. Without a SIGINT (the node ended by itself) there is nothing to wait
-    for. ``timeout`` [s] bounds the wait should rclpy's handler not be installed."""
+    for. ``timeout`` [s] bounds the wait should rclpy's handler not be installed. Not
+    covered: a context shut down by other means before the SIGINT (``ok()`` is False at
+    once, the walk may still run); no node here shuts its context down itself."""
     if not _stopping.is_set():
         return True
     deadline = time.monotonic() + timeout
@@ -158,7 +160,9 @@ def _run_node(factory: Callable[[], Node], args: list[str] | None) -> None:
             raise
     finally:
         try:
-            settle_sigint(rclpy.get_default_context())  # before a guard condition goes
+            if not settle_sigint(rclpy.get_default_context()):  # before a guard condition goes
+                print(f"the context was not shut down {SIGINT_SETTLE:g} s after SIGINT; "
+                      "closing anyway", file=sys.stderr, flush=True)
             if node is not None:
                 close = getattr(node, "close", None)
                 if close is not None:

@@ -112,14 +112,14 @@ def rigid_offset_state(plant: SampledPlant, offset: complex) -> np.ndarray:
 def runaway_bounds(machine: Machine) -> np.ndarray:
     """Per bearing, the rotor displacement at the actuator [m] beyond which the state is
     a runaway: ``RUNAWAY_FACTOR`` x the clearance; without a clearance
-    ``RUNAWAY_GAP_SHARE`` x the actuator air gap ``c`` if given, else
+    ``RUNAWAY_GAP_SHARE`` x the smallest actuator air gap ``c`` given, else
     ``RUNAWAY_ABSOLUTE``."""
     out = []
     for b in machine.magnetic_bearings:
         if b.clearance is not None:
             out.append(RUNAWAY_FACTOR * b.clearance)
-        elif all(a.c is not None for a in b.axis_actuators):
-            out.append(RUNAWAY_GAP_SHARE * min(a.c for a in b.axis_actuators))
+        elif b.air_gap is not None:
+            out.append(RUNAWAY_GAP_SHARE * b.air_gap)
         else:
             out.append(RUNAWAY_ABSOLUTE)
     return np.array(out, dtype=float)
