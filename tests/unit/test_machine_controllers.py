@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from test_machine import base
 
-from amb_model.control_laws import law_of, machine_laws
+from amb_model.control_laws import Law, law_of, machine_laws
 from amb_model.machine import Machine, MachineError
 
 PID = {"pid": {"kc": 1.0, "ti": 0.05, "td": 1.5e-3, "tau_d": 1.5e-4}}
@@ -135,6 +135,14 @@ def test_a_bearing_law_and_a_mimo_law_together_keep_bearing_order_first():
     assert [(w.name, w.inputs, w.outputs, w.siso) for w in laws] == [
         ("A", (0,), (0,), True), ("lead_x", (1,), (1,), False)]
     assert laws[1].settings()["state_space"]["C"] == [[5.0]]
+    # a one-channel law with a gain in its matrix is not a bearing's own law, here and for
+    # the controller bank, which keeps the old realisation only for the latter
+    from amb_controller.discrete import _one_channel
+
+    own = laws[0]
+    scaled = Law(own.name, own.inputs, own.outputs, own.channels, ((2.0,),), ((1.0,),))
+    assert (own.siso, _one_channel(own.settings())) == (True, True)
+    assert (scaled.siso, _one_channel(scaled.settings())) == (False, False)
 
 
 def test_a_machine_with_controllers_loads_back_from_its_dump(tmp_path):

@@ -45,8 +45,11 @@ class Law:
 
     @property
     def siso(self) -> bool:
-        """A bearing's own law: one channel from the bearing to itself."""
-        return self.inputs == self.outputs and len(self.inputs) == 1 and not self.state_space
+        """A bearing's own law: one channel from the bearing to itself, unit matrices (the
+        test ``amb_controller.discrete`` makes on the settings to keep its realisation)."""
+        return (self.inputs == self.outputs and len(self.inputs) == 1
+                and self.state_space is None and len(self.channels) == 1
+                and self.input_matrix == ((1.0,),) and self.output_matrix == ((1.0,),))
 
     def settings(self) -> dict:
         """The plain dict ``amb_controller.mimo.law_state_space`` realises."""
