@@ -22,7 +22,7 @@ import numpy as np
 import scipy.linalg as la
 
 from amb_controller.laws import first_order_lag
-from amb_controller.mimo import law_state_space
+from amb_controller.mimo import law_state_space, place_laws
 from amb_controller.transfer_function import StateSpace
 from amb_model.control_laws import Law, machine_laws
 from amb_model.loads import static_force, unbalance_force
@@ -76,18 +76,8 @@ def machine_loops(machine: Machine) -> tuple[list[BearingLoop], list[LawLoop]]:
 def _law_matrices(laws: list[LawLoop], n_bearings: int) -> LoopMatrices:
     """Every law as one system from the bearings' sensor voltages to their amplifier
     commands: the laws' states one after the other, each law's B, C, D at its bearings."""
-    n = sum(w.law.n_states for w in laws)
-    A = np.zeros((n, n))
-    B, C = np.zeros((n, n_bearings)), np.zeros((n_bearings, n))
-    D = np.zeros((n_bearings, n_bearings))
-    r = 0
-    for w in laws:
-        k, ins, outs = w.law.n_states, list(w.inputs), list(w.outputs)
-        A[r:r + k, r:r + k] = w.law.A
-        B[r:r + k, ins] = w.law.B
-        C[np.ix_(outs, range(r, r + k))] = w.law.C
-        D[np.ix_(outs, ins)] = w.law.D
-        r += k
+    A, B, C, D, _ = place_laws([w.law for w in laws], [(w.inputs, w.outputs) for w in laws],
+                               n_bearings)
     return LoopMatrices(A, B, C, D)
 
 

@@ -25,6 +25,7 @@ import math
 import numpy as np
 
 from .discrete import METHODS, DiscreteController, combined, discrete_law
+from .mimo import own_law
 
 __all__ = ["ControllerBank", "watchdog_expired", "bearing_settings_error"]
 
@@ -49,14 +50,8 @@ def bearing_settings_error(s: dict) -> str | None:
 
 def own_laws(bearings: list[dict]) -> list[dict]:
     """Each bearing's own ``pid``/``tf`` as a law of one channel from it to itself."""
-    laws = []
-    for j, s in enumerate(bearings):
-        if s.get("pid") is None and s.get("tf") is None:
-            raise ValueError(f"{s.get('name', '?')}: give pid, tf or both")
-        laws.append({"name": s.get("name", f"bearing {j}"), "inputs": [j], "outputs": [j],
-                     "channels": [{"pid": s.get("pid"), "tf": s.get("tf")}],
-                     "input_matrix": [[1.0]], "output_matrix": [[1.0]]})
-    return laws
+    return [own_law(s.get("name", f"bearing {j}"), j, s.get("pid"), s.get("tf"))
+            for j, s in enumerate(bearings)]
 
 
 def _check_wiring(laws: list[dict], n_bearings: int) -> None:

@@ -15,7 +15,7 @@ import numpy as np
 import scipy.linalg
 
 from .laws import channel_tf, controller_tf
-from .mimo import amplifier_bank, law_state_space
+from .mimo import amplifier_bank, law_state_space, own_law, place_laws
 from .realisation import realise
 from .transfer_function import StateSpace
 
@@ -242,8 +242,7 @@ class DiscreteController:
         [A/V], tau [s]), through :meth:`from_law` (one channel, unit matrices)."""
         if pid is None and tf is None:
             raise ValueError("controller: give pid, tf or both, got neither")
-        settings = {"inputs": [0], "outputs": [0], "channels": [{"pid": pid, "tf": tf}],
-                    "input_matrix": [[1.0]], "output_matrix": [[1.0]]}
+        settings = own_law("controller", 0, pid, tf)
         try:
             return cls.from_law(settings, [(amp_gain, amp_tau)], dt, n_axes, method=method,
                                 limit=limit, anti_windup=anti_windup)
@@ -313,19 +312,7 @@ def combined(laws: list[DiscreteStateSpace], wiring: list[tuple[list[int], list[
     """Several discrete laws as one system over ``n_signals`` inputs and outputs: law k
     reads the inputs ``wiring[k][0]`` and drives the outputs ``wiring[k][1]``; states law
     after law. Returns the system and its groups (:class:`DiscreteController`)."""
-    n = sum(law.n_states for law in laws)
-    A, B = np.zeros((n, n)), np.zeros((n, n_signals))
-    C, D = np.zeros((n_signals, n)), np.zeros((n_signals, n_signals))
-    groups, r = [], 0
-    for law, (ins, outs) in zip(laws, wiring, strict=True):
-        k = law.n_states
-        rows = slice(r, r + k)
-        A[rows, rows] = law.A
-        B[rows, ins] = law.B
-        C[np.ix_(outs, range(r, r + k))] = law.C
-        D[np.ix_(outs, ins)] = law.D
-        groups.append((rows, list(outs)))
-        r += k
+    A, B, C, D, groups = place_laws(laws, wiring, n_signals)
     dt, method = laws[0].dt, laws[0].method
     return DiscreteStateSpace(A, B, C, D, dt, method), groups
 

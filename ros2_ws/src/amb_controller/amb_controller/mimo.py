@@ -23,7 +23,7 @@ import scipy.linalg as la
 from .laws import controller_tf, first_order_lag
 from .transfer_function import StateSpace
 
-__all__ = ["amplifier_bank", "law_state_space"]
+__all__ = ["amplifier_bank", "law_state_space", "own_law", "place_laws"]
 
 
 def _matrix(rows, n_rows: int, n_cols: int, name: str) -> np.ndarray:
@@ -77,3 +77,37 @@ def amplifier_bank(amplifiers: list[tuple[float, float]]) -> StateSpace:
             raise ValueError(f"amplifier[{j}].{exc}") from exc
     return StateSpace(la.block_diag(*[p.A for p in parts]), la.block_diag(*[p.B for p in parts]),
                       la.block_diag(*[p.C for p in parts]), la.block_diag(*[p.D for p in parts]))
+
+
+def place_laws(laws, wiring, n_signals: int):
+    """Several laws as one system over ``n_signals`` inputs and outputs (the bearings'
+    sensor voltages in, their amplifier commands out): law k (anything with ``A``, ``B``,
+    ``C``, ``D`` and ``n_states``, continuous or discrete) reads the inputs ``wiring[k][0]``
+    and drives the outputs ``wiring[k][1]``; states law after law. Returns ``A, B, C, D``
+    and each law's ``(state rows, outputs)``. The closed loop and the controller bank both
+    place their laws with it."""
+    n = sum(law.n_states for law in laws)
+    A, B = np.zeros((n, n)), np.zeros((n, n_signals))
+    C, D = np.zeros((n_signals, n)), np.zeros((n_signals, n_signals))
+    groups, r = [], 0
+    for law, (ins, outs) in zip(laws, wiring, strict=True):
+        k, ins, outs = law.n_states, list(ins), list(outs)
+        rows = slice(r, r + k)
+        A[rows, rows] = law.A
+        B[rows, ins] = law.B
+        C[np.ix_(outs, range(r, r + k))] = law.C
+        D[np.ix_(outs, ins)] = law.D
+        groups.append((rows, outs))
+        r += k
+    return A, B, C, D, groups
+
+
+def own_law(name: str, bearing: int, pid: dict | None, tf: dict | None) -> dict:
+    """The settings of a bearing's own ``pid``/``tf`` law: one channel from bearing index
+    ``bearing`` to itself, unit matrices (``amb_model.control_laws`` builds the same from a
+    machine file)."""
+    if pid is None and tf is None:
+        raise ValueError(f"{name}: give pid, tf or both")
+    return {"name": name, "inputs": [bearing], "outputs": [bearing],
+            "channels": [{"pid": pid, "tf": tf}], "input_matrix": [[1.0]],
+            "output_matrix": [[1.0]]}
