@@ -116,6 +116,14 @@ class NodeProcess:
         return self._node.stop(timeout)
 
 
+def reap(proc) -> None:
+    """A ``subprocess.Popen`` the test started, still running after its stop: SIGKILL it
+    and wait (call from ``finally``)."""
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait()
+
+
 class Probe:
     """The test's own ROS node (own context, same domain): record topics, call services."""
 

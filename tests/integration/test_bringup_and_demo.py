@@ -71,9 +71,7 @@ def test_bringup_reports_discovery_and_stops_cleanly_on_sigint(tmp_path):
         proc.send_signal(signal.SIGINT)
         code = proc.wait(timeout=30)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        rh.reap(proc)
     while (line := q.get(timeout=5)) is not None:
         seen.append(line)
     out = "\n".join(seen)
@@ -112,9 +110,7 @@ def test_bringup_records_a_bag_and_a_viewer_account_of_every_sample_and_stops_cl
         code = proc.wait(timeout=30)
     finally:
         probe.close()
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        rh.reap(proc)
     seen = []
     while (line := q.get(timeout=5)) is not None:
         seen.append(line)

@@ -128,9 +128,7 @@ def test_a_sigint_never_meets_a_guard_condition_being_destroyed(tmp_path):
                 proc.send_signal(signal.SIGINT)
                 code = proc.wait(timeout=30)
             finally:
-                if proc.poll() is None:
-                    proc.kill()
-                    proc.wait()
+                rh.reap(proc)
         text = log.read_text(errors="replace")
         if code != 0 or "closed" not in text:
             failures.append(f"stop {i}: exit {code}\n{text[-1500:]}")

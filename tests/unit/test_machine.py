@@ -176,8 +176,14 @@ BAD = [
                          ids=[b[0] for b in BAD])
 def test_bad_input_raises_machine_error_naming_the_path_and_what_was_expected(edit, path,
                                                                                expected):
+    assert_refused(edited(edit), path, expected)
+
+
+def assert_refused(data: dict, path: str, expected: str) -> None:
+    """``data`` is refused with a MachineError that starts with ``path`` and says
+    ``expected``."""
     with pytest.raises(MachineError) as info:
-        Machine.from_dict(edited(edit))
+        Machine.from_dict(data)
     message = str(info.value)
     assert message.startswith(f"{path}:"), message
     assert expected in message, message

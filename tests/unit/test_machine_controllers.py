@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_machine import base
+from test_machine import assert_refused, base
 
 from amb_model.control_laws import Law, law_of, machine_laws
-from amb_model.machine import Machine, MachineError
+from amb_model.machine import Machine
 
 PID = {"pid": {"kc": 1.0, "ti": 0.05, "td": 1.5e-3, "tau_d": 1.5e-4}}
 
@@ -108,11 +108,7 @@ BAD = [
                          ids=[b[0] for b in BAD])
 def test_bad_controllers_raise_machine_error_naming_the_path_and_what_was_expected(edit, path,
                                                                                    expected):
-    with pytest.raises(MachineError) as info:
-        Machine.from_dict(edited(edit))
-    message = str(info.value)
-    assert message.startswith(f"{path}:"), message
-    assert expected in message, message
+    assert_refused(edited(edit), path, expected)
 
 
 def test_a_bearing_without_a_controller_is_driven_by_the_controllers_entry():

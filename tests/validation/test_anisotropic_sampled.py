@@ -35,6 +35,19 @@ def loaded_seal_rig() -> Machine:
     return Machine.from_dict(d)
 
 
+def exact_positions(A: np.ndarray, x: np.ndarray, dt: float, steps: int, n: int,
+                    t: np.ndarray) -> np.ndarray:
+    """``x`` stepped ``steps`` times by expm(A dt): the displacements u + j v of DOFs ``t``
+    after each step, the state being [u', v', u, v, extra states] with ``n`` DOFs per
+    direction."""
+    E = la.expm(A * dt)
+    out = []
+    for _ in range(steps):
+        x = E @ x
+        out.append(x[2 * n + t] + 1j * x[3 * n + t])
+    return np.array(out)
+
+
 def test_the_sampled_plant_follows_the_real_xy_equations_with_held_current_and_loads():
     m = loaded_seal_rig()
     speed, dt, steps = 800.0, 2e-5, 40
@@ -75,12 +88,8 @@ def test_the_sampled_plant_follows_the_real_xy_equations_with_held_current_and_l
     t = model.translation_dofs
     x[n2 + t], x[n2 + n + t] = offset.real, offset.imag
     x[c], x[one] = 1.0, 1.0
-    E = la.expm(A * dt)
-    ref = []
-    for _ in range(steps):
-        x = E @ x
-        ref.append(x[n2 + t] + 1j * x[n2 + n + t])
-    got, ref = np.array(got), np.array(ref)
+    ref = exact_positions(A, x, dt, steps, n, t)
+    got = np.array(got)
     # measured 2e-8: the exponential of the unreduced real model (modes to 1e6 rad/s)
     assert np.max(np.abs(got - ref)) < 1e-7 * np.max(np.abs(ref))
     assert np.max(np.abs(ref - ref[0])) > 1e-3 * np.max(np.abs(ref))  # it moved

@@ -484,21 +484,26 @@ def test_the_sensitivity_of_each_axis_with_an_anisotropic_seal_matches_the_real_
     speed = speed_rpm * RPM
     f = np.array([5.0, 40.0, 150.0, 600.0, 2000.0])
     A = real_xy_closed_loop(m, speed)[0]
-    eye = np.eye(A.shape[0])
-    k = 0
-    peaks = []
-    for b in m.magnetic_bearings:
-        for axis in ("x", "y"):
-            out, inject = INJECTIONS[k]
-            k += 1
-            with warnings.catch_warnings():  # the unbalanced real matrix: rcond ~1e-18
-                warnings.simplefilter("ignore", la.LinAlgWarning)
-                ref = np.array([1.0 + out @ la.solve(2j * np.pi * v * eye - A, inject)
-                                for v in f])
-            got = aa.sensitivity(m, b.name, f, speed=speed, axis=axis).S
-            assert np.max(np.abs(got - ref)) < 1e-8 * np.max(np.abs(ref)), (b.name, axis)
-            peaks.append(np.abs(ref))
+    peaks = sensitivities_match_the_real_loop(m, A, f, speed)
     assert np.max(np.abs(peaks[0] - peaks[1])) > 1e-3  # x and y differ: the seal is seen
+
+
+def sensitivities_match_the_real_loop(m: Machine, A: np.ndarray, f: np.ndarray,
+                                      speed: float) -> list[np.ndarray]:
+    """Each bearing's and axis's aa.sensitivity against S = 1 + (amplifier input)
+    (j 2 pi f - A)^-1 (injection there) of the real x/y loop ``A`` (:data:`INJECTIONS`
+    of the last loop built), within 1e-8 of its peak; returns each |S| of the reference."""
+    eye = np.eye(A.shape[0])
+    out = []
+    for k, (b, axis) in enumerate((b, a) for b in m.magnetic_bearings for a in ("x", "y")):
+        read, inject = INJECTIONS[k]
+        with warnings.catch_warnings():  # the unbalanced real matrix: rcond ~1e-18
+            warnings.simplefilter("ignore", la.LinAlgWarning)
+            ref = np.array([1.0 + read @ la.solve(2j * np.pi * v * eye - A, inject) for v in f])
+        got = aa.sensitivity(m, b.name, f, speed=speed, axis=axis).S
+        assert np.max(np.abs(got - ref)) < 1e-8 * np.max(np.abs(ref)), (b.name, axis)
+        out.append(np.abs(ref))
+    return out
 
 
 def test_the_unbalance_figure_of_elliptical_orbits_says_what_it_plots():

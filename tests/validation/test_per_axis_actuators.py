@@ -21,8 +21,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.linalg as la
-from test_anisotropic_sampled import sampled_matrix_positions
-from test_anisotropic_supports import INJECTIONS, matched, real_xy_closed_loop, real_xy_matrices
+from test_anisotropic_sampled import exact_positions, sampled_matrix_positions
+from test_anisotropic_supports import (
+    matched,
+    real_xy_closed_loop,
+    real_xy_matrices,
+    sensitivities_match_the_real_loop,
+)
 
 import amb_analysis as aa
 from amb_analysis.simulate import simulate
@@ -139,19 +144,7 @@ def test_the_sensitivity_of_each_axis_with_biased_actuators_matches_the_real_xy_
     speed = speed_rpm * RPM
     f = np.array([5.0, 60.0, 200.0, 900.0, 1350.0])
     A = real_xy_closed_loop(m, speed)[0]
-    eye = np.eye(A.shape[0])
-    k, mags = 0, []
-    for b in m.magnetic_bearings:
-        for axis in ("x", "y"):
-            out, inject = INJECTIONS[k]
-            k += 1
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", la.LinAlgWarning)
-                ref = np.array([1.0 + out @ la.solve(2j * np.pi * v * eye - A, inject)
-                                for v in f])
-            got = aa.sensitivity(m, b.name, f, speed=speed, axis=axis).S
-            assert np.max(np.abs(got - ref)) < 1e-8 * np.max(np.abs(ref)), (b.name, axis)
-            mags.append(np.abs(ref))
+    mags = sensitivities_match_the_real_loop(m, A, f, speed)
     assert np.max(np.abs(mags[0] - mags[1])) > 1e-3  # x and y differ
 
 
@@ -204,12 +197,8 @@ def test_the_sampled_plant_with_biased_actuators_follows_the_real_xy_equations()
     t = model.translation_dofs
     x[n2 + t], x[n2 + n + t] = offset.real, offset.imag
     x[-1] = 1.0
-    E = la.expm(A * dt)
-    ref = []
-    for _ in range(steps):
-        x = E @ x
-        ref.append(x[n2 + t] + 1j * x[n2 + n + t])
-    got, ref = np.array(got), np.array(ref)
+    ref = exact_positions(A, x, dt, steps, n, t)
+    got = np.array(got)
     assert np.max(np.abs(got - ref)) < 1e-7 * np.max(np.abs(ref))  # the unreduced model
     assert np.max(np.abs(ref - ref[0])) > 1e-3 * np.max(np.abs(ref))
 
