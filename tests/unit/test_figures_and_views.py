@@ -167,11 +167,25 @@ def test_sensitivity_rrd_is_on_a_whole_hz_frequency_timeline(results, home):
     s = results["sensitivity"]
     rows, timelines, scalars = _read_rrd(_log(s, home / "sensitivity.rrd"))
     entity = "/sensitivity/A/x/magnitude_db"
-    unique_hz = np.unique(np.rint(FREQS)).size  # log grid: low end shares whole Hz
+    # log grid: the low end shares whole Hz; the refined peak is one more point unless
+    # its Hz is on the grid already
+    unique_hz = np.unique(np.rint(np.r_[FREQS, s.peak_frequency_hz])).size
     assert rows[entity] == unique_hz and timelines[entity] == {"frequency_hz"}
-    assert max(scalars[entity]) == pytest.approx(s.magnitude_db.max())
+    peak_db = 20 * np.log10(s.peak)
+    assert peak_db > s.magnitude_db.max()  # the grid misses the top of the resonance
+    assert max(scalars[entity]) == pytest.approx(peak_db, rel=1e-12)  # the view reaches it
     for letter in "ABC":
         assert rows[f"/sensitivity/A/x/zone_{letter}"] == unique_hz
+
+
+def test_the_sensitivity_curve_is_drawn_through_its_refined_peak():
+    from amb_analysis.figures import with_peak
+
+    f, db = np.array([1.0, 10.0, 100.0]), np.array([0.0, 3.0, 1.0])
+    g, d = with_peak(f, db, 20.0, 6.0)
+    assert g.tolist() == [1.0, 10.0, 20.0, 100.0] and d.tolist() == [0.0, 3.0, 6.0, 1.0]
+    g, d = with_peak(f, db, 10.0, 3.0)  # a peak on the grid: nothing added
+    assert g is f and d is db
 
 
 def test_global_recording_is_used_when_none_is_given(results, home):

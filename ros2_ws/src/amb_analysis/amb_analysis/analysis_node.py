@@ -48,7 +48,7 @@ PARAMETERS = {
     "n_modes": (0, "retained modes, 0 = the machine file's model.n_modes"),
     "bearing": ("", "sensitivity: bearing name, empty = every bearing"),
     "frequency_max_hz": (3000.0, "sensitivity: highest frequency [Hz]"),
-    "n_frequencies": (400, "sensitivity: frequency points"),
+    "n_frequencies": (400, "sensitivity: frequency points, log-spaced from 1 Hz"),
     "operating_range_rpm": ([0.0, 0.0], "report: operating speed range [n_min, n_mcs] in rpm "
                             "for the API 617 audit; [0, 0] = not assessed"),
 }
@@ -176,7 +176,9 @@ class AnalysisNode(Node):
 
     def _sensitivity(self, p):
         names = [p["bearing"]] if p["bearing"] else [b.name for b in p["m"].magnetic_bearings]
-        f = np.linspace(1.0, float(p["frequency_max_hz"]), int(p["n_frequencies"]))
+        # log-spaced, as the plot (a linear grid put 1 point below 8 Hz and 7.5 Hz steps at
+        # a 1350 Hz resonance 5 Hz wide; the refined peak then stood above the curve)
+        f = np.geomspace(1.0, float(p["frequency_max_hz"]), int(p["n_frequencies"]))
         files, summary = [], {}
         for name in names:
             worst = None  # both axes when they differ (anisotropic supports): the worse one

@@ -528,11 +528,12 @@ def plot_static_response(result, path: str | Path) -> Path:
 
 
 def plot_sensitivity(result, path: str | Path) -> Path:
-    """|S| in dB against frequency (log), ISO 14839-3 zones shaded, peak marked. For an
-    unstable loop the zones are not drawn and the figure says UNSTABLE: its |S| is no
-    stability margin."""
-    f = result.frequencies_hz
-    db = result.magnitude_db
+    """|S| in dB against frequency (log), ISO 14839-3 zones shaded, peak marked. The peak
+    is refined between grid points, so the curve is drawn through it: a sharp resonance
+    the grid steps over still reaches its marker. For an unstable loop the zones are not
+    drawn and the figure says UNSTABLE: its |S| is no stability margin."""
+    f, db = with_peak(result.frequencies_hz, result.magnitude_db, result.peak_frequency_hz,
+                      20 * np.log10(result.peak))
     fig, axes = _figure(8.0, 4.8)
     ax = axes[0, 0]
     peak_db = 20 * np.log10(result.peak)
@@ -569,6 +570,16 @@ def plot_sensitivity(result, path: str | Path) -> Path:
                  f"(ISO 14839-3: A < 9.5 dB, B < 12 dB, C < 14 dB)", fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     return _save(fig, path)
+
+
+def with_peak(f: np.ndarray, db: np.ndarray, peak_f: float,
+              peak_db: float) -> tuple[np.ndarray, np.ndarray]:
+    """The curve ``db(f)`` with the refined peak ``(peak_f, peak_db)`` in its place among
+    the grid points (unchanged if the peak is a grid point)."""
+    if np.any(f == peak_f):
+        return f, db
+    k = int(np.searchsorted(f, peak_f))
+    return np.insert(f, k, peak_f), np.insert(db, k, peak_db)
 
 
 def plot_api617(audit, path: str | Path) -> Path:

@@ -187,10 +187,18 @@ def log_static_response(result, recording=None) -> None:
 
 
 def log_sensitivity(result, recording=None) -> None:
-    """20 log10 |S| and the ISO 14839-3 zone limits on ``frequency_hz``."""
-    hz, keep = _unique_sequence(result.frequencies_hz)
+    """20 log10 |S| and the ISO 14839-3 zone limits on ``frequency_hz`` (whole Hz: each
+    point the largest |S| within its Hz, the refined peak included, so the view reaches
+    the peak the figure and the summary give)."""
+    from .figures import with_peak
+
+    f, db = with_peak(result.frequencies_hz, result.magnitude_db, result.peak_frequency_hz,
+                      20 * np.log10(result.peak))
+    seq = np.rint(f).astype(np.int64)  # the grid is sorted, so each Hz is one run
+    starts = np.flatnonzero(np.r_[True, seq[1:] != seq[:-1]])
+    hz, db = seq[starts], np.maximum.reduceat(db, starts)
     base = f"sensitivity/{result.bearing}/{result.axis}"
-    _series(f"{base}/magnitude_db", "frequency_hz", hz, result.magnitude_db[keep],
+    _series(f"{base}/magnitude_db", "frequency_hz", hz, db,
             f"|S| bearing {result.bearing}.{result.axis} [dB]", [31, 119, 180], recording)
     for limit, letter in SENSITIVITY_ZONES:
         _series(f"{base}/zone_{letter}", "frequency_hz", hz,
