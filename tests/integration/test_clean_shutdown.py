@@ -8,6 +8,7 @@ the model and the controller, once it has logged its first line)."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import random
 import signal
@@ -79,14 +80,22 @@ def test_every_node_exits_0_on_sigint_every_time(tmp_path, kind):
                     if p.alive():
                         p.proc.send_signal(signal.SIGINT)
         finally:
+            for g in groups:
+                for p in g:
+                    try:
+                        p.proc.wait(timeout=30)
+                    except subprocess.TimeoutExpired:
+                        p.proc.kill()
+                        p.proc.wait()
+            # the probe leaves after the nodes' departures are discovered: destroying its
+            # participant while they were being processed deadlocked Fast DDS 2.14 once
+            # in CI (set_listener spinning on a discovery callback waiting for its lock)
+            with contextlib.suppress(TimeoutError):
+                probe.spin_until(lambda n=probe.node: n.get_node_names() == [n.get_name()],
+                                 10.0, "the nodes gone from the graph")
             probe.close()
         for g in groups:
             for p in g:
-                try:
-                    p.proc.wait(timeout=30)
-                except subprocess.TimeoutExpired:
-                    p.proc.kill()
-                    p.proc.wait()
                 p._node.close_log()
                 codes.append((p.name, p.proc.returncode))
                 if p.proc.returncode != 0:
