@@ -179,7 +179,7 @@ def test_sensitivity_rrd_is_on_a_whole_hz_frequency_timeline(results, home):
 
 
 def test_the_sensitivity_curve_is_drawn_through_its_refined_peak():
-    from amb_analysis.figures import with_peak
+    from amb_analysis.sensitivity import with_peak
 
     f, db = np.array([1.0, 10.0, 100.0]), np.array([0.0, 3.0, 1.0])
     g, d = with_peak(f, db, 20.0, 6.0)

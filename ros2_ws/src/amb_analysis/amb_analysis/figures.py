@@ -20,6 +20,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from .iso14839 import SENSITIVITY_ZONES, UNSTABLE
+from .sensitivity import with_peak
 from .units import RPM_PER_RAD_S
 
 DPI = 150
@@ -570,16 +571,6 @@ def plot_sensitivity(result, path: str | Path) -> Path:
                  f"(ISO 14839-3: A < 9.5 dB, B < 12 dB, C < 14 dB)", fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     return _save(fig, path)
-
-
-def with_peak(f: np.ndarray, db: np.ndarray, peak_f: float,
-              peak_db: float) -> tuple[np.ndarray, np.ndarray]:
-    """The curve ``db(f)`` with the refined peak ``(peak_f, peak_db)`` in its place among
-    the grid points (unchanged if the peak is a grid point)."""
-    if np.any(f == peak_f):
-        return f, db
-    k = int(np.searchsorted(f, peak_f))
-    return np.insert(f, k, peak_f), np.insert(db, k, peak_db)
 
 
 def plot_api617(audit, path: str | Path) -> Path:

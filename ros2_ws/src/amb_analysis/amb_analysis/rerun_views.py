@@ -190,7 +190,7 @@ def log_sensitivity(result, recording=None) -> None:
     """20 log10 |S| and the ISO 14839-3 zone limits on ``frequency_hz`` (whole Hz: each
     point the largest |S| within its Hz, the refined peak included, so the view reaches
     the peak the figure and the summary give)."""
-    from .figures import with_peak
+    from .sensitivity import with_peak
 
     f, db = with_peak(result.frequencies_hz, result.magnitude_db, result.peak_frequency_hz,
                       20 * np.log10(result.peak))

@@ -94,6 +94,16 @@ class Sensitivity:
         return plot_sensitivity(self, path)
 
 
+def with_peak(f: np.ndarray, db: np.ndarray, peak_f: float,
+              peak_db: float) -> tuple[np.ndarray, np.ndarray]:
+    """The curve ``db(f)`` with the refined peak ``(peak_f, peak_db)`` in its place among
+    the grid points (unchanged if the peak is a grid point)."""
+    if np.any(f == peak_f):
+        return f, db
+    k = int(np.searchsorted(f, peak_f))
+    return np.insert(f, k, peak_f), np.insert(db, k, peak_db)
+
+
 def _real_form(A: np.ndarray, A_conj: np.ndarray | None = None) -> np.ndarray:
     """The real system of ``zeta' = A zeta + A_conj conj(zeta)`` in ``[Re zeta, Im zeta]``."""
     R = np.block([[A.real, -A.imag], [A.imag, A.real]])
