@@ -21,6 +21,7 @@ Run: ``python benchmarks/analysis_speed.py [--quick]``.
 from __future__ import annotations
 
 import argparse
+import copy
 import importlib
 import json
 import os
@@ -249,10 +250,15 @@ def anisotropy_cost(n_campbell: int, n_unbalance: int, repeat: int) -> None:
     aniso_d = {**iso_d, "supports": [{"node": 10, "kxx": 2.0e5, "kyy": 5.0e4, "kxy": 3.0e4,
                                       "kyx": -8.0e4, "cxx": 40.0, "cyy": 10.0}]}
     iso_d = {**iso_d, "supports": [{"node": 10, "k": 1.25e5, "c": 25.0}]}  # its average
+    # isotropic supports, each bearing with a stiffer law on y (laws on the axis signals)
+    laws_d = copy.deepcopy(iso_d)
+    for b in laws_d["magnetic_bearings"]:
+        c = b["controller"]
+        b["controller"] = {"x": c, "y": {**c, "pid": {**c["pid"], "kc": 1.3 * c["pid"]["kc"]}}}
     speeds_c = np.linspace(0.0, 3000.0, n_campbell)
     speeds_u = np.linspace(10.0, 3000.0, n_unbalance)
     out = {}
-    for label, d in (("isotropic", iso_d), ("anisotropic", aniso_d)):
+    for label, d in (("isotropic", iso_d), ("anisotropic", aniso_d), ("per-axis laws", laws_d)):
         m = Machine.from_dict(d)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -262,13 +268,15 @@ def anisotropy_cost(n_campbell: int, n_unbalance: int, repeat: int) -> None:
         out[label] = (states, t_c / n_campbell, t_u / n_unbalance)
     print(f"\nanisotropic supports, 20 reduced + a seal at the disk, one core (Campbell "
           f"{n_campbell} speeds, unbalance {n_unbalance} speeds, build included):")
-    print(f"  {'':>11} | {'states':>7} | {'camp ms/spd':>11} | {'unb us/spd':>11}")
+    print(f"  {'':>13} | {'states':>7} | {'camp ms/spd':>11} | {'unb us/spd':>11}")
     for label, (states, tc, tu) in out.items():
-        print(f"  {label:>11} | {states:>7} | {tc * 1e3:>11.3f} | {tu * 1e6:>11.1f}")
-    (_, c0, u0), (_, c1, u1) = out["isotropic"], out["anisotropic"]
-    print(f"  ratio anisotropic / isotropic: Campbell {c1 / c0:.2f} x (target <= ~8: a "
-          f"doubled matrix), unbalance {u1 / u0:.2f} x (direct solves of the doubled loop "
-          "against the isotropic modal path)")
+        print(f"  {label:>13} | {states:>7} | {tc * 1e3:>11.3f} | {tu * 1e6:>11.1f}")
+    (_, c0, u0) = out["isotropic"]
+    for label in ("anisotropic", "per-axis laws"):
+        _, c1, u1 = out[label]
+        print(f"  ratio {label} / isotropic: Campbell {c1 / c0:.2f} x (target <= ~8: a "
+              f"doubled matrix), unbalance {u1 / u0:.2f} x (direct solves of the doubled "
+              "loop against the isotropic modal path)")
 
 
 def main() -> None:

@@ -169,3 +169,49 @@ def test_unbalance_orbit_at_constant_speed_matches_the_unbalance_response(tmp_pa
         print(f"bearing {b.name}: |Z| = {abs(r.sensor_displacement[0, j]):.3e} m, "
               f"max orbit error / max |Z| = {errs[-1]:.3%}")
     assert max(errs) < 0.05  # W dt / 2
+
+
+def per_axis_machine_file(tmp_path) -> tuple[str, Machine]:
+    """The rig, gravity-biased in y (another bias current there), bearing A with another
+    PID on its y axis and bearing B under one law over both of its axes with a small cross
+    term between them: laws that differ in x and y and mix them (laws on axis signals)."""
+    import yaml
+
+    d = Machine.from_yaml(rh.MACHINE).model_dump(exclude_unset=True)
+    for b in d["magnetic_bearings"]:
+        b["actuator"] = {"x": b["actuator"], "y": {**b["actuator"], "i0": 3.0}}
+    a, b = d["magnetic_bearings"]
+    pid = a["controller"]["pid"]
+    a["controller"] = {"x": {"pid": pid}, "y": {"pid": {**pid, "kc": 2.2}}}
+    b.pop("controller")
+    d["controllers"] = [{"name": "B_both", "inputs": ["B.x", "B.y"], "outputs": ["B.x", "B.y"],
+                         "input_matrix": [[1.0, 0.0], [0.0, 1.0]],
+                         "channels": [{"pid": pid}, {"pid": pid}],
+                         "output_matrix": [[1.0, 0.05], [-0.05, 1.0]]}]
+    path = tmp_path / "rig_per_axis_laws.yaml"
+    path.write_text(yaml.safe_dump(d, sort_keys=False))
+    return str(path), Machine.from_yaml(path)
+
+
+def test_the_twin_runs_laws_that_differ_in_x_and_y_exactly_as_offline(tmp_path):
+    """Per-axis and cross-coupled laws through the nodes (the controller node steps them on
+    the axis signals), released off centre under gravity with the nonlinear actuator and
+    a run-up: the offline loop of the same cores, bit for bit."""
+    from amb_model.control_laws import machine_laws
+
+    machine, m = per_axis_machine_file(tmp_path)
+    assert [law.name for law in machine_laws(m) if law.on_axes] == ["A.x", "A.y", "B_both"]
+    dt, n = m.twin.dt, 1500
+    opts = dict(initial_offset=[8.0e-5, -6.0e-5], actuator_law="nonlinear", initial_speed=0.0,
+                speed=600.0, acceleration=4000.0, sensor_noise=2e-7, noise_seed=5)
+    y, u = lockstep_run(tmp_path, n, opts, dt=dt, machine=machine)
+    sim = simulate(m, dt, n, initial_offset=complex(*opts["initial_offset"]), speed=0.0,
+                   target_speed=600.0, acceleration=4000.0, actuator_law="nonlinear",
+                   sensor_noise=2e-7, seed=5)
+    dy = np.abs(y - sim.positions[:n]).max()
+    du = np.abs(u - sim.currents[:n]).max()
+    print(f"per-axis laws, lockstep vs offline over {n} samples: max |dy| = {dy:.3e} m, "
+          f"max |du| = {du:.3e} A")
+    assert dy == 0.0 and du == 0.0  # bit for bit: the same cores, one BLAS thread each
+    r0, r1 = (np.hypot(y[k, 0::2], y[k, 1::2]).max() for k in (0, -1))
+    assert r1 < 0.5 * r0, (r0, r1)  # it levitates

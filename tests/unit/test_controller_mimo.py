@@ -150,3 +150,62 @@ def test_a_law_handed_to_the_core_with_wrong_shapes_or_a_bearing_twice_is_refuse
         ControllerBank(bearings(2), DT, laws=[{**cog(), "input_matrix": [[0.5, 0.5, -0.5, 0.5]]}])
     with pytest.raises(ValueError, match=r"cog.inputs: a bearing named more than once"):
         ControllerBank(bearings(2), DT, laws=[cog(inputs=(0, 0))])
+
+
+def on_axes(law: dict, inputs, outputs, name: str | None = None) -> dict:
+    """``law`` as a law on axis signals (indices 2 j + a)."""
+    return {**law, "name": name or law["name"], "on": "axes", "inputs": list(inputs),
+            "outputs": list(outputs)}
+
+
+def test_laws_on_axes_equal_to_the_law_on_bearings_give_its_currents_to_round_off():
+    """The COG law written once per plane on the axis signals (x: 0, 2; y: 1, 3) is the law
+    on the bearings' complex signals; a bank of laws on axes only has no bearing system."""
+    b = bearings(2, max_current=[2.0, 2.0])
+    pair = ControllerBank(b, DT, laws=[cog()])
+    axes = ControllerBank(b, DT, laws=[on_axes(cog(), (0, 2), (0, 2), "cog_x"),
+                                       on_axes(cog(), (1, 3), (1, 3), "cog_y")])
+    assert axes.controller is None  # 2 x (2 PIDs of 2 states + 2 amplifiers)
+    assert axes.axis_controller.law.n_states == 12
+    assert axes.law_names == ["cog_x", "cog_y"]
+    y = np.random.default_rng(5).normal(0, 1e-5, (300, 4))
+    got = np.array([axes.step(yk).copy() for yk in y])
+    ref = np.array([pair.step(yk).copy() for yk in y])
+    assert np.max(np.abs(got - ref)) <= 1e-12 * np.abs(ref).max()
+
+
+def test_a_law_on_one_axis_steps_that_axis_only_with_its_own_gains_limit_and_scale():
+    """Bearing B0 x by a pure gain 2, B0 y by a gain 3 (laws on axes), B1 by its own law
+    on the bearing: each output is its own law's, clipped at its axis's limit."""
+    b = [{**s, "amp_tau": 0.0, "max_current": [1.0, 0.4]} for s in bearings(2)]
+
+    def gain(k: float, axis: int) -> dict:
+        return {"name": f"g{axis}", "on": "axes", "inputs": [axis], "outputs": [axis],
+                "channels": [{"pid": {"kc": k}}], "input_matrix": [[1.0]],
+                "output_matrix": [[1.0]]}
+
+    own = {"name": "own", "inputs": [1], "outputs": [1], "channels": [{"pid": {"kc": 1.0}}],
+           "input_matrix": [[1.0]], "output_matrix": [[1.0]]}
+    bank = ControllerBank(b, DT, gain_scale=0.5, laws=[gain(2.0, 0), gain(3.0, 1), own])
+    y = np.array([1e-5, 1e-5, 2e-5, -6e-5])
+    u = bank.step(y)
+    # 0.5 kc ka 1e4 y: B0 (ka 1) x 0.1 A, y 0.15 A; B1 (ka 1.5) x 0.15 A, y -0.45 A, past
+    # its 0.4 A
+    assert u == pytest.approx([0.1, 0.15, 0.15, -0.4], rel=1e-13)
+    bank.gain_scale = 1.0
+    assert bank.step(y * 0.1) == pytest.approx([0.02, 0.03, 0.03, -0.09], rel=1e-13)
+    with pytest.raises(ValueError, match="gain_scale"):
+        bank.gain_scale = -1.0
+
+
+@pytest.mark.parametrize(("laws", "match"), [
+    ([on_axes(cog(), (0, 2), (0, 2))], r"laws: axes \[1, 3\] \(bearing 0 y, bearing 1 y\) are "
+                                       "driven by no law"),
+    ([on_axes(cog(), (0, 4), (0, 2))], r"cog.inputs: must be axis indices 0..3, got \[0, 4\]"),
+    ([on_axes(cog(), (0, 2), (0, 0))], r"cog.outputs: an axis named more than once"),
+    ([cog(), on_axes(cog(), (1, 3), (1, 3), "cog_y")],
+     r"cog_y.outputs: axis 1 \(bearing 0\) is already driven by cog"),
+])
+def test_a_bank_with_laws_on_axes_wired_wrong_says_what_is_wrong(laws, match):
+    with pytest.raises(ValueError, match=match):
+        ControllerBank(bearings(2), DT, laws=laws)

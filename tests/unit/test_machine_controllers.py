@@ -90,12 +90,27 @@ BAD = [
                 for law in d["controllers"]],
      "controllers[0].state_space", "A is empty (a static gain D)"),
     ("a law without its y twin", lambda d: d["controllers"].pop(),
-     "controllers[0]", "law 'cog_x' on the x axes has no twin on the y axes"),
-    ("a y twin with other numbers",
-     lambda d: d["controllers"][1].update(output_matrix=[[1.0, -1.0], [1.0, 2.0]]),
-     "controllers[0]", "differs from its twin 'cog_y' (controllers[1]) on the y axes"),
-    ("a law mixing x and y", lambda d: d["controllers"][0].update(inputs=["A.x", "B.y"]),
-     "controllers[0]", "mixes x and y axes"),
+     "magnetic_bearings", "axes ['A.y', 'B.y'] are driven by no law"),
+    ("a per-axis law without y",
+     lambda d: d["magnetic_bearings"][0].update(controller={"x": PID}),
+     "magnetic_bearings[0].controller.y", "required field missing"),
+    ("a per-axis law on an axis z",
+     lambda d: d["magnetic_bearings"][0].update(controller={"x": PID, "y": PID, "z": PID}),
+     "magnetic_bearings[0].controller.z", "unknown key"),
+    ("a per-axis law that is no law",
+     lambda d: d["magnetic_bearings"][0].update(controller={"x": PID, "y": {}}),
+     "magnetic_bearings[0].controller.y", "give pid, tf or both"),
+    ("a per-axis law with a bad gain",
+     lambda d: d["magnetic_bearings"][0].update(
+         controller={"x": PID, "y": {"pid": {**PID["pid"], "kc": -1.0}}}),
+     "magnetic_bearings[0].controller.y.pid.kc", "must be >= 1e-12, got -1.0"),
+    ("a per-axis law beside a law on its axes",
+     lambda d: d["magnetic_bearings"][1].update(controller={"x": PID, "y": PID}),
+     "controllers[0].outputs[1]", "axis B.x is already driven by "
+                                  "magnetic_bearings[1].controller"),
+    ("a mixed law driving an axis twice",
+     lambda d: d["controllers"][0].update(outputs=["A.x", "B.y"]),
+     "controllers[1].outputs[1]", "axis B.y is already driven by controllers[0]"),
     ("a duplicate law name", lambda d: d["controllers"][1].update(name="cog_x"),
      "controllers[1].name", "duplicate law name 'cog_x'"),
     ("a law name with a dot", lambda d: d["controllers"][1].update(name="cog.y"),
@@ -145,3 +160,49 @@ def test_a_machine_with_controllers_loads_back_from_its_dump(tmp_path):
     m = Machine.from_dict(cog_machine())
     again = Machine.from_dict(m.model_dump(exclude_unset=True))
     assert again == m
+
+
+def test_a_per_axis_law_with_the_same_numbers_on_both_axes_is_a_law_on_the_bearing():
+    d = base()
+    d["magnetic_bearings"][0]["controller"] = {"x": PID, "y": PID}
+    laws = machine_laws(Machine.from_dict(d))
+    assert [(w.name, w.inputs, w.on_axes, w.siso) for w in laws] == [
+        ("A", (0,), False, True), ("B", (1,), False, True)]
+    assert laws == machine_laws(Machine.from_dict(base()))
+
+
+def test_per_axis_laws_that_differ_are_laws_on_the_axis_signals():
+    """Bearing A runs other gains in y: two SISO laws on axes 0 (A.x) and 1 (A.y), after
+    the laws on bearings; B keeps its law on the complex signal."""
+    d = base()
+    other = {"pid": {**PID["pid"], "kc": 1.4}}
+    d["magnetic_bearings"][0]["controller"] = {"x": PID, "y": other}
+    m = Machine.from_dict(d)
+    assert m.magnetic_bearings[0].axis_controllers[1].pid.kc == 1.4
+    laws = machine_laws(m)
+    assert [(w.name, w.inputs, w.outputs, w.on_axes) for w in laws] == [
+        ("B", (1,), (1,), False), ("A.x", (0,), (0,), True), ("A.y", (1,), (1,), True)]
+    assert laws[2].settings()["channels"][0]["pid"]["kc"] == 1.4
+    assert laws[2].settings()["on"] == "axes" and "on" not in laws[0].settings()
+    assert law_of(m, "A").name == "A.x" and laws[2].output_bearings() == (0,)
+
+
+def test_a_y_law_with_other_numbers_and_a_law_mixing_x_and_y_are_laws_on_axes():
+    other_y = edited(lambda d: d["controllers"][1].update(
+        output_matrix=[[1.0, -1.0], [1.0, 2.0]]))
+    laws = machine_laws(Machine.from_dict(other_y))
+    assert [(w.name, w.inputs, w.outputs, w.on_axes) for w in laws] == [
+        ("cog_x", (0, 2), (0, 2), True), ("cog_y", (1, 3), (1, 3), True)]
+    # inputs from both planes, outputs on x: axis signals A.x = 0, B.y = 3
+    mixed = edited(lambda d: d["controllers"][0].update(inputs=["A.x", "B.y"]))
+    laws = machine_laws(Machine.from_dict(mixed))
+    assert [(w.name, w.inputs, w.outputs, w.on_axes) for w in laws] == [
+        ("cog_x", (0, 3), (0, 2), True), ("cog_y", (1, 3), (1, 3), True)]
+
+
+def test_a_machine_with_per_axis_laws_loads_back_from_its_dump():
+    d = base()
+    d["magnetic_bearings"][0]["controller"] = {"x": PID, "y": {"tf": {"num": [1.0],
+                                                                       "den": [1e-4, 1.0]}}}
+    m = Machine.from_dict(d)
+    assert Machine.from_dict(m.model_dump(exclude_unset=True)) == m

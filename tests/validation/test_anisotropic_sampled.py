@@ -113,15 +113,17 @@ def sampled_matrix_positions(m: Machine, dt: float, steps: int, offset: complex)
     """Measured displacements per axis (A.x, A.y, B.x, ...) of samples 0..steps from the
     sampled loop's transition matrix alone, the rotor released at ``offset`` (rigid, at
     rest): the reference of the offline twin. The matrix is that of ``[state,
-    conj(state)]`` when the machine differs in x and y."""
+    conj(state)]`` when the machine differs in x and y (and ``[state, conj(state), r]``
+    with laws on axes, ``r`` their real states)."""
     loop = SampledLoop(m, dt)
     T = loop.matrix(0.0)
-    doubled = loop.sensed.A_conj is not None
-    n = T.shape[0] // 2 if doubled else T.shape[0]
+    nr = 0 if loop.axis_law is None else loop.axis_law.law.n_states
+    doubled = loop.sensed.A_conj is not None or nr > 0
+    n = (T.shape[0] - nr) // 2 if doubled else T.shape[0]
     plant = SampledPlant(m, dt)
     x0 = np.zeros(n, dtype=complex)
     x0[:plant.x.size] = rigid_offset_state(plant, offset)
-    z = np.concatenate([x0, x0.conj()]) if doubled else x0
+    z = np.concatenate([x0, x0.conj(), np.zeros(nr)]) if doubled else x0
     gain = np.array([b.sensor.gain for b in m.magnetic_bearings])
     Cv = loop.sensed.C_voltage / gain[:, None]  # what the twin reports: metres at the sensor
     ref = []

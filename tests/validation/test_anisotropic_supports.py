@@ -94,7 +94,7 @@ def real_xy_closed_loop(machine: Machine, speed: float):
     """The closed loop written in real x/y coordinates from the same pieces: every
     bearing's negative stiffness in both directions (ks of each axis), its x current
     driving the x forces with ki of x and its y current the y forces with ki of y, and
-    one real SISO chain (sensor, law, amplifier) per axis. Returns ``(A, force_input,
+    one real SISO chain (sensor, the axis's own law, amplifier) per axis. Returns ``(A, force_input,
     displacement_output, model)``: the state matrix, the map from nodal forces
     ``[f_u, f_v]`` to the state derivative, and the map from the state to the DOFs
     ``[u, v]``."""
@@ -110,12 +110,12 @@ def real_xy_closed_loop(machine: Machine, speed: float):
         KK[n:, n:] += e.negative_stiffness(n, e.ks_axes[1]).toarray()
     chains = []  # (sensor row over [u, v], force column over [u, v], SISO blocks)
     for e, b in zip(elements, machine.magnetic_bearings, strict=True):
-        c = b.controller
-        loop = (first_order_lag(b.sensor.gain, b.sensor.tau).to_state_space(),
-                controller_tf(c.pid.model_dump() if c.pid else None,
-                              c.tf.model_dump() if c.tf else None).to_state_space(),
-                first_order_lag(b.amplifier.gain, b.amplifier.tau).to_state_space())
-        for axis in (0, 1):
+        for axis in (0, 1):  # each axis with its own law (a per-axis controller)
+            c = b.axis_controllers[axis]
+            loop = (first_order_lag(b.sensor.gain, b.sensor.tau).to_state_space(),
+                    controller_tf(c.pid.model_dump() if c.pid else None,
+                                  c.tf.model_dump() if c.tf else None).to_state_space(),
+                    first_order_lag(b.amplifier.gain, b.amplifier.tau).to_state_space())
             row, col = np.zeros(2 * n), np.zeros(2 * n)
             row[axis * n:(axis + 1) * n] = e.sensor_row(n)
             col[axis * n:(axis + 1) * n] = e.force_per_current(n, e.ki_axes[axis])

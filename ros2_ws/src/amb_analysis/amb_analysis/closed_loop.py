@@ -55,22 +55,38 @@ class BearingLoop:
 @dataclass(frozen=True)
 class LawLoop:
     """One control law (``amb_model.control_laws``) realised: the sensor voltages of its
-    input bearings to the amplifier commands of its output bearings."""
+    inputs to the amplifier commands of its outputs (bearings' complex signals, or with
+    ``on_axes`` real axis signals ``2 j + a``)."""
 
     name: str
     inputs: tuple[int, ...]
     outputs: tuple[int, ...]
     law: StateSpace
+    on_axes: bool = False
 
     @classmethod
     def from_law(cls, law: Law) -> LawLoop:
-        return cls(law.name, law.inputs, law.outputs, law_state_space(law.settings()))
+        return cls(law.name, law.inputs, law.outputs, law_state_space(law.settings()),
+                   law.on_axes)
 
 
-def machine_loops(machine: Machine) -> tuple[list[BearingLoop], list[LawLoop]]:
-    """The bearings' sensor and amplifier blocks, and the machine's laws, realised."""
+def machine_loops(machine: Machine, anisotropic: bool = False
+                  ) -> tuple[list[BearingLoop], list[LawLoop]]:
+    """The bearings' sensor and amplifier blocks, and the machine's laws, realised.
+    ``anisotropic``: the caller takes laws that differ in x and y (their terms in conj(q),
+    ``ClosedLoop.A_conj``); otherwise such a law is a MachineError naming it, so that no
+    analysis drops those terms unnoticed."""
+    laws = machine_laws(machine)
+    on_axes = [law.name for law in laws if law.on_axes]
+    if on_axes and not anisotropic:
+        raise MachineError(
+            f"laws {on_axes}: laws that differ in x and y (or mix them) need the model of q "
+            "and conj(q); aa.eigenvalues, campbell, eigen_loci, root_locus, "
+            "unbalance_response, static_response, sensitivity, discrete_eigenvalues and the "
+            "twin take it; the design views and studies, the loop transfer and the modal "
+            "convergence study do not yet")
     return ([BearingLoop.from_machine(b) for b in machine.magnetic_bearings],
-            [LawLoop.from_law(law) for law in machine_laws(machine)])
+            [LawLoop.from_law(law) for law in laws])
 
 
 def _law_matrices(laws: list[LawLoop], n_bearings: int) -> LoopMatrices:
@@ -79,6 +95,60 @@ def _law_matrices(laws: list[LawLoop], n_bearings: int) -> LoopMatrices:
     A, B, C, D, _ = place_laws([w.law for w in laws], [(w.inputs, w.outputs) for w in laws],
                                n_bearings)
     return LoopMatrices(A, B, C, D)
+
+
+@dataclass(frozen=True)
+class WidelyLinearLaws:
+    """Laws on real axis signals written on the complex signals of the bearings:
+    ``rho' = A rho + Ac conj(rho) + B v + Bc conj(v)``,
+    ``u = C rho + Cc conj(rho) + D v + Dc conj(v)`` (``v`` the bearings' complex sensor
+    voltages, ``u`` their complex amplifier commands, ``rho`` complex law states)."""
+
+    A: np.ndarray
+    Ac: np.ndarray
+    B: np.ndarray
+    Bc: np.ndarray
+    C: np.ndarray
+    Cc: np.ndarray
+    D: np.ndarray
+    Dc: np.ndarray
+
+
+def axis_law_matrices(laws: list[LawLoop], n_bearings: int) -> WidelyLinearLaws:
+    """The laws on axes as one real system ``r' = R r + S u_r``, ``y_r = P r + Q u_r`` over
+    the axis signals (``u_r = [Re v_0, Im v_0, Re v_1, ...]``), written on complex signals.
+
+    The N real states pair into N/2 complex ones, ``rho_k = r_k + j r_(k + N/2)`` (a law
+    per axis of the same order pairs its x state k with its y state k), so
+    ``r = G rho + conj(G rho)`` with ``G = [I; -j I] / 2`` and ``rho = T r``,
+    ``T = [I, j I]``. With ``u_r = E v + conj(E v)`` and ``v_c = F y_r`` (``E`` takes real
+    and imaginary parts, ``F`` rebuilds ``x + j y``): ``A = T R G``, ``Ac = T R conj(G)``,
+    ``B = T S E``, ``Bc = T S conj(E)``, ``C = F P G``, ``Cc = F P conj(G)``, ``D = F Q E``,
+    ``Dc = F Q conj(E)``. An odd N has no such pairing (the real loop would have an odd
+    number of states beside complex ones): refused."""
+    nb2 = 2 * n_bearings
+    R, S, P, Q, _ = place_laws([w.law for w in laws], [(w.inputs, w.outputs) for w in laws],
+                               nb2)
+    n = R.shape[0]
+    if n % 2:
+        counts = ", ".join(f"{w.name} {w.law.n_states}" for w in laws)
+        raise MachineError(
+            f"controllers: the laws that differ in x and y have {n} states together "
+            f"({counts}); they are modelled on q = x + j y and conj(q) together, which pairs "
+            "their real states, so their number must be even (e.g. the same law structure "
+            "on both axes)")
+    h = n // 2
+    eye = np.eye(h)
+    T = np.hstack([eye, 1j * eye])
+    G = np.vstack([eye, -1j * eye]) / 2
+    E = np.zeros((nb2, n_bearings), dtype=complex)
+    E[0::2] = np.eye(n_bearings) / 2
+    E[1::2] = -0.5j * np.eye(n_bearings)
+    F = np.zeros((n_bearings, nb2), dtype=complex)
+    F[:, 0::2] = np.eye(n_bearings)
+    F[:, 1::2] = 1j * np.eye(n_bearings)
+    return WidelyLinearLaws(A=T @ R @ G, Ac=T @ R @ G.conj(), B=T @ S @ E, Bc=T @ S @ E.conj(),
+                            C=F @ P @ G, Cc=F @ P @ G.conj(), D=F @ Q @ E, Dc=F @ Q @ E.conj())
 
 
 @dataclass(frozen=True)
@@ -132,6 +202,9 @@ class ClosedLoop:
     A_conj: np.ndarray | None = None
     # (n, n_bearings): zeta' gains B_disturbance_conj conj(d) (an actuator's ki_minus)
     B_disturbance_conj: np.ndarray | None = None
+    # laws on axes: the amplifier input and the current gain these times conj(zeta)
+    C_amp_input_conj: np.ndarray | None = None
+    C_current_conj: np.ndarray | None = None
 
     @property
     def n_states(self) -> int:
@@ -162,30 +235,45 @@ class ClosedLoop:
 def close_loop(plant: ModalPlant, loops: list[BearingLoop], laws: list[LawLoop],
                gain: float = 1.0, scaling: np.ndarray | None = None) -> ClosedLoop:
     """Series then feedback connection of plant, bearing chains and laws (eq. 22-23,
-    Fig. 2): sensors, then the laws (each from its input bearings to its output bearings),
-    then amplifiers.
+    Fig. 2): sensors, then the laws (each from its inputs to its outputs), then amplifiers.
 
-    ``gain`` multiplies every law's output (root locus against loop gain).
-    ``scaling``: the diagonal state scaling to use (default: balance this loop's A0).
+    Laws on bearings act on the complex signals as they are; laws on axes (``on_axes``)
+    through :func:`axis_law_matrices`, their conj terms in ``A_conj`` (states after those
+    of the laws on bearings). ``gain`` multiplies every law's output (root locus against
+    loop gain). ``scaling``: the diagonal state scaling to use (default: balance this
+    loop's A0).
     """
     np_ = plant.n_states
+    nb = len(loops)
     sen = _block_diag([b.sensor for b in loops])
-    ctl = _law_matrices(laws, len(loops))
+    ctl = _law_matrices([w for w in laws if not w.on_axes], nb)
+    axial = [w for w in laws if w.on_axes]
+    wl = axis_law_matrices(axial, nb) if axial else None
     amp = _block_diag([b.amplifier for b in loops])
-    ns, nc, na = sen.A.shape[0], ctl.A.shape[0], amp.A.shape[0]
+    nw = wl.A.shape[0] if wl is not None else 0
+    ns, nc, na = sen.A.shape[0], ctl.A.shape[0] + nw, amp.A.shape[0]
     n = np_ + ns + nc + na
     ip, is_, ic, ia = (slice(0, np_), slice(np_, np_ + ns), slice(np_ + ns, np_ + ns + nc),
                        slice(np_ + ns + nc, n))
+    ib, iw = slice(ic.start, ic.stop - nw), slice(ic.stop - nw, ic.stop)  # on bearings, axes
     Cp, Bi = plant.C_sensor, plant.B_current
     g = gain
 
     # Signals as linear maps of the closed-loop state (and of the injection d):
     #   v_t = Ds Cp z + Cs xs;  v_c = g (Cc xc + Dc v_t) + d;  i_c = Ca xa + Da v_c
-    vt = np.zeros((len(loops), n), dtype=complex)
+    # and of its conjugate (laws on axes only): v_c gains vc_conj conj(zeta), i_c i_conj
+    vt = np.zeros((nb, n), dtype=complex)
     vt[:, ip] = sen.D @ Cp
     vt[:, is_] = sen.C
     vc = g * (ctl.D @ vt)
-    vc[:, ic] += g * ctl.C
+    vc[:, ib] += g * ctl.C
+    vc_conj = i_conj = None
+    if wl is not None:
+        vc += g * (wl.D @ vt)
+        vc[:, iw] += g * wl.C
+        vc_conj = g * (wl.Dc @ vt.conj())
+        vc_conj[:, iw] += g * wl.Cc
+        i_conj = amp.D @ vc_conj
     i_c = amp.D @ vc
     i_c[:, ia] += amp.C
 
@@ -194,15 +282,34 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], laws: list[LawLoop],
     A0[ip] += Bi @ i_c
     A0[is_, ip] = sen.B @ Cp
     A0[is_, is_] += sen.A
-    A0[ic] += ctl.B @ vt
-    A0[ic, ic] += ctl.A
+    A0[ib] += ctl.B @ vt
+    A0[ib, ib] += ctl.A
+    if wl is not None:
+        A0[iw] += wl.B @ vt
+        A0[iw, iw] += wl.A
     A0[ia] += amp.B @ vc
     A0[ia, ia] += amp.A
     A1 = np.zeros((n, n), dtype=complex)
     A1[ip, ip] = plant.A1
+    # the conj(zeta) terms: the plant's (supports, actuators that differ in x and y), the
+    # laws on axes'
+    A_conj = None
+    if plant.A_conj is not None or wl is not None:
+        A_conj = np.zeros((n, n), dtype=complex)
+        if plant.A_conj is not None:
+            A_conj[ip, ip] = plant.A_conj
+        if plant.B_current_conj is not None:  # ki_minus conj(i_c): the current's conj term
+            A_conj[ip] += plant.B_current_conj @ i_c.conj()
+            if i_conj is not None:
+                A0[ip] += plant.B_current_conj @ i_conj.conj()
+        if wl is not None:
+            A_conj[ip] += Bi @ i_conj
+            A_conj[iw] += wl.Bc @ vt.conj()
+            A_conj[iw, iw] += wl.Ac
+            A_conj[ia] += amp.B @ vc_conj
 
     # Injection d at the amplifier input: enters the amplifier states and i_c.
-    Bd = np.zeros((n, len(loops)), dtype=complex)
+    Bd = np.zeros((n, nb), dtype=complex)
     Bd[ia] = amp.B
     Bd[ip] += Bi @ amp.D
 
@@ -219,15 +326,12 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], laws: list[LawLoop],
         _, (scaling, _) = la.matrix_balance(A0, permute=False, separate=True)
     d = scaling
     left, right = 1.0 / d[:, None], d[None, :]
-    A_conj = Bd_conj = None
-    if plant.A_conj is not None:
-        A_conj = np.zeros((n, n), dtype=complex)
-        A_conj[ip, ip] = plant.A_conj
-        if plant.B_current_conj is not None:  # ki_minus conj(i_c): the current's conj term
-            A_conj[ip] += plant.B_current_conj @ i_c.conj()
-            Bd_conj = np.zeros((n, len(loops)), dtype=complex)
-            Bd_conj[ip] = plant.B_current_conj @ amp.D
-            Bd_conj = Bd_conj * left
+    Bd_conj = None
+    if plant.B_current_conj is not None:
+        Bd_conj = np.zeros((n, nb), dtype=complex)
+        Bd_conj[ip] = plant.B_current_conj @ amp.D
+        Bd_conj = Bd_conj * left
+    if A_conj is not None:
         A_conj = A_conj * left * right
 
     return ClosedLoop(
@@ -247,16 +351,18 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], laws: list[LawLoop],
         scaling=d,
         A_conj=A_conj,
         B_disturbance_conj=Bd_conj,
+        C_amp_input_conj=None if vc_conj is None else vc_conj * right,
+        C_current_conj=None if i_conj is None else i_conj * right,
     )
 
 
 def closed_loop(machine: Machine, gain: float = 1.0, anisotropic: bool = False) -> ClosedLoop:
     """Build A_CL(Omega) for a machine: assembly, reduction and realisation, once.
-    ``anisotropic``: the caller takes supports or actuators that differ in x and y
-    (``A_conj``)."""
+    ``anisotropic``: the caller takes supports, actuators or laws that differ in x and y
+    (``A_conj``, ``C_amp_input_conj``, ``C_current_conj``)."""
     # A machine without magnetic bearings gives the mechanical model alone (no loop states).
     plant = modal_plant(machine, bearings=True, anisotropic=anisotropic)
-    loops, laws = machine_loops(machine)
+    loops, laws = machine_loops(machine, anisotropic)
     return close_loop(plant, loops, laws, gain)
 
 

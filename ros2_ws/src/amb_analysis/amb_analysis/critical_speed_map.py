@@ -35,10 +35,14 @@ RPM_PER_RAD_S = 30.0 / np.pi
 def bearing_stiffness(bearing: MagneticBearing, s) -> np.ndarray:
     """K_eq(s) = ki Ga(s) C(s) Gs(s) - ks [N/m] of one bearing (collocated), s [1/s]."""
     ki, ks = bearing.axis_coefficients[0]  # the map refuses actuators that differ in x, y
-    ctrl = bearing.controller
-    if ctrl is None:
+    axes = bearing.axis_controllers
+    if axes is None:
         raise MachineError(f"critical speed map: bearing {bearing.name} is driven by an entry "
                            "of controllers, which has no stiffness of its own bearing alone")
+    if axes[0] != axes[1]:
+        raise MachineError(f"critical speed map: bearing {bearing.name} has other laws in x "
+                           "and y; the map takes one stiffness per bearing")
+    ctrl = axes[0]
     law = controller_tf(ctrl.pid.model_dump() if ctrl.pid else None,
                         ctrl.tf.model_dump() if ctrl.tf else None)
     amp = first_order_lag(bearing.amplifier.gain, bearing.amplifier.tau)

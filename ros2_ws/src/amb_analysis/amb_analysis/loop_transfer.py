@@ -243,13 +243,14 @@ def loop_transfer(machine: Machine, bearing: str, frequencies_hz, speed: float =
     """C, P, L of ``bearing``'s ``axis`` at spin ``speed`` [rad/s] on ``frequencies_hz``."""
     f = np.sort(arguments.sweep("frequencies_hz", frequencies_hz, positive=True))
     speed = arguments.value("speed", speed)
-    ctrl = machine.bearing(bearing).controller
-    if ctrl is None:
+    axes = machine.bearing(bearing).axis_controllers
+    if axes is None:
         raise MachineError(f"loop_transfer: bearing {bearing} is driven by an entry of "
                            "controllers, whose law spans several bearings: the split of "
                            "this axis's loop into a controller C and a plant P is not "
                            "defined (its broken loop is: loop_transfer.broken_loop, "
                            "aa.sensitivity)")
+    ctrl = axes["xy".index(axis)] if axis in ("x", "y") else axes[0]  # broken_loop checks
     A, B, C = broken_loop(machine, bearing, speed, axis)
     # modal form, once: C (sI - A)^-1 B = sum_k (C v_k)(w_k B) / (s - lambda_k); checked
     # against direct solves at a few frequencies below (falls back to solves if it drifts)

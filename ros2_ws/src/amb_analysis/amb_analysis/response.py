@@ -323,6 +323,12 @@ def _anisotropic_unbalance(machine: Machine, loop, speeds: np.ndarray, nodes, b:
     n = loop.n_states
     eye = np.eye(2 * n)
     rhs = np.concatenate([b, np.zeros_like(b)])
+    # y = out zeta + out_conj conj(zeta); zeta = Z+ e^{j W t} + Z- e^{-j W t} with
+    # Z+ = w2[:n], Z- = conj(w2[n:])
+    out_conj = None
+    if loop.C_current_conj is not None:
+        out_conj = np.zeros_like(out)
+        out_conj[-loop.C_current_conj.shape[0]:] = loop.C_current_conj
     forward = np.empty((speeds.size, out.shape[0]), dtype=complex)
     backward = np.empty_like(forward)
     with sweep_warnings("unbalance_response"):
@@ -337,7 +343,10 @@ def _anisotropic_unbalance(machine: Machine, loop, speeds: np.ndarray, nodes, b:
             except la.LinAlgError:
                 raise MachineError(f"unbalance: the loop is singular at {w:.6g} rad/s (an "
                                    "undamped mode exactly at the spin speed)") from None
-            forward[i], backward[i] = out @ w2[:n], (out @ w2[n:]).conj()
+            forward[i], backward[i] = out @ w2[:n], (out.conj() @ w2[n:]).conj()
+            if out_conj is not None:  # outputs with a conj(zeta) term (laws on axes)
+                forward[i] += out_conj @ w2[n:]
+                backward[i] += (out_conj.conj() @ w2[:n]).conj()
             if progress is not None:
                 progress(i + 1, speeds.size)
     return _response(machine, loop, speeds, nodes, forward, backward)
@@ -364,7 +373,8 @@ def static_response(machine: Machine, speed: float = 0.0) -> StaticResponse:
         positions=machine.node_positions,
         displacement=loop.C_nodes @ zeta,
         sensor_displacement=loop.C_sensor @ zeta,
-        current=loop.C_current @ zeta,
+        current=loop.C_current @ zeta + (0.0 if loop.C_current_conj is None
+                                         else loop.C_current_conj @ zeta.conj()),
         bearings=tuple(b.name for b in loop.loops),
         machine_name=machine.name,
         least_damped=complex(stability.least_damped[0]),

@@ -30,16 +30,32 @@ def machine_bank(machine: Machine, dt: float, method: str = "tustin",
                           gain_scale=gain_scale, laws=controller_laws(machine))
 
 
+def _axis_maps(nb: int) -> tuple[np.ndarray, np.ndarray]:
+    """``E`` (2 nb x nb) with ``[Re v_0, Im v_0, ...] = E v + conj(E v)``, and ``F``
+    (nb x 2 nb) with ``v = F [v_0x, v_0y, ...]``."""
+    E = np.zeros((2 * nb, nb), dtype=complex)
+    E[0::2], E[1::2] = np.eye(nb) / 2, -0.5j * np.eye(nb)
+    F = np.zeros((nb, 2 * nb), dtype=complex)
+    F[:, 0::2], F[:, 1::2] = np.eye(nb), 1j * np.eye(nb)
+    return E, F
+
+
 def sampled_loop_matrix(step: SampledStep, C_voltage: np.ndarray,
                         laws: list[DiscreteController], delay_steps: int = 0,
-                        wiring: list[tuple[list[int], list[int]]] | None = None) -> np.ndarray:
+                        wiring: list[tuple[list[int], list[int]]] | None = None,
+                        axis_law: DiscreteController | None = None) -> np.ndarray:
     """Closed-loop transition matrix of plant step, discrete laws and a pure delay.
 
     ``wiring``: each law's (input bearings, output bearings); None: law j serves bearing j.
+    ``axis_law``: the laws on axes as one real law over every axis signal (``A.x, A.y,
+    B.x, ...``), its outputs the axes the laws on bearings leave undriven.
     With supports or actuators that differ in x and y (``step.Ad_conj``), the matrix of
     ``[state, conj(state)]``: ``[[T, T_conj], [conj(T_conj), conj(T)]]``, where ``T_conj``
-    carries the plant's ``Ad_conj conj(x) + Bd_conj conj(i)`` (the laws are real, so the
-    conjugate loop is the same loop). Its eigenvalues are the real sampled loop's."""
+    carries the plant's ``Ad_conj conj(x) + Bd_conj conj(i)`` (the laws on bearings are
+    real and alike on x and y, so the conjugate loop is the same loop). With an
+    ``axis_law``, the matrix of ``[state, conj(state), r]`` (``r`` its real states):
+    ``[[T, T_conj, T_r], [conj(T_conj), conj(T), conj(T_r)], [R, conj(R), A_r]]``. Either
+    way its eigenvalues are the real sampled loop's."""
     if delay_steps < 0:
         raise ValueError(f"delay_steps: must be >= 0, got {delay_steps}")
     nb = C_voltage.shape[0]
@@ -61,8 +77,17 @@ def sampled_loop_matrix(step: SampledStep, C_voltage: np.ndarray,
         u[outs, r:r + k] = g * c.law.C
         u[outs, :n_p] = g * c.law.D @ Cv
         r += k
+    # the laws on axes: u gains u_conj conj(x) and u_r r (their real states r)
+    nr = axis_law.law.n_states if axis_law is not None else 0
+    u_conj, u_r = np.zeros((nb, n), dtype=complex), np.zeros((nb, nr), dtype=complex)
+    if axis_law is not None:
+        E, F = _axis_maps(nb)
+        g, law = axis_law.gain_scale, axis_law.law
+        u[:, :n_p] += g * F @ law.D @ E @ C_voltage
+        u_conj[:, :n_p] = g * F @ law.D @ E.conj() @ C_voltage.conj()
+        u_r[:] = g * F @ law.C
     # i_k as a row map of the state: u itself, or the last delay register
-    held = u
+    held, held_conj, held_r = u, u_conj, u_r
     if delay_steps > 0:
         d0 = n_p + n_c  # registers r_1..r_d per bearing, r_1 <- u_k, i_k = r_d
         first = slice(d0, d0 + nb)
@@ -71,13 +96,29 @@ def sampled_loop_matrix(step: SampledStep, C_voltage: np.ndarray,
             T[d0 + m * nb:d0 + (m + 1) * nb, d0 + (m - 1) * nb:d0 + m * nb] = np.eye(nb)
         held = np.zeros((nb, n), dtype=complex)
         held[:, d0 + (delay_steps - 1) * nb:] = np.eye(nb)
+        held_conj, held_r = np.zeros_like(u_conj), np.zeros_like(u_r)
     T[:n_p] += step.Bd @ held
-    if step.Ad_conj is None:
+    if step.Ad_conj is None and axis_law is None:
         return T
     Tc = np.zeros((n, n), dtype=complex)
-    Tc[:n_p, :n_p] = step.Ad_conj
-    Tc[:n_p] += step.Bd_conj @ held.conj()
-    return np.block([[T, Tc], [Tc.conj(), T.conj()]])
+    if step.Ad_conj is not None:
+        Tc[:n_p, :n_p] = step.Ad_conj
+        Tc[:n_p] += step.Bd_conj @ held.conj()
+    if axis_law is None:
+        return np.block([[T, Tc], [Tc.conj(), T.conj()]])
+    Tr = np.zeros((n, nr), dtype=complex)
+    Tc[:n_p] += step.Bd @ held_conj
+    Tr[:n_p] += step.Bd @ held_r
+    if delay_steps > 0:
+        Tc[first] = u_conj
+        Tr[first] = u_r
+    if step.Ad_conj is not None:
+        T[:n_p] += step.Bd_conj @ held_conj.conj()
+        Tr[:n_p] += step.Bd_conj @ held_r.conj()
+    R = np.zeros((nr, n), dtype=complex)
+    R[:, :n_p] = axis_law.law.B @ E @ C_voltage
+    return np.block([[T, Tc, Tr], [Tc.conj(), T.conj(), Tr.conj()],
+                     [R, R.conj(), axis_law.law.A.astype(complex)]])
 
 
 class SampledLoop:
@@ -93,13 +134,16 @@ class SampledLoop:
         self.sensed = sensed_plant(machine)
         bank = machine_bank(machine, self.dt, method=method)
         every = list(range(len(machine.magnetic_bearings)))
-        self.laws, self.wiring = [bank.controller], [(every, every)]  # the laws as one
+        # the laws on bearings as one, and the laws on axes as one (either may be absent)
+        self.laws = [] if bank.controller is None else [bank.controller]
+        self.wiring = [(every, every)] if self.laws else []
+        self.axis_law = bank.axis_controller
 
     def matrix(self, speed: float) -> np.ndarray:
         """Closed-loop transition matrix over one sample at ``speed`` [rad/s]."""
         step = sample(self.sensed, arguments.value("speed", speed), self.dt)
         return sampled_loop_matrix(step, self.sensed.C_voltage, self.laws, self.delay_steps,
-                                   self.wiring)
+                                   self.wiring, self.axis_law)
 
     def eigenvalues(self, speed: float) -> np.ndarray:
         """s-plane eigenvalues ``ln(z)/dt`` [1/s] (z = 0 maps to -inf)."""

@@ -147,8 +147,8 @@ def sensitivity(
     speed = arguments.value("speed", speed)
     loop = closed_loop(machine, anisotropic=True)
     if loop.A_conj is not None and method == "modal":
-        raise ValueError("method: 'modal' is not available with supports or actuators that "
-                         "differ in x and y (the "
+        raise ValueError("method: 'modal' is not available with supports, actuators or "
+                         "laws that differ in x and y (the "
                          "sensitivity is solved directly at each frequency); use 'auto' or "
                          "'direct'")
     j = names.index(bearing)
@@ -161,6 +161,10 @@ def sensitivity(
     else:  # d = j d_y; read Im(v_c)
         B = np.concatenate([-b.imag, b.real])
         C = np.concatenate([c.imag, c.real])
+    if loop.C_amp_input_conj is not None:  # laws on axes: v_c gains cc conj(zeta)
+        cc = loop.C_amp_input_conj[j]
+        C = C + (np.concatenate([cc.real, cc.imag]) if axis == "x"
+                 else np.concatenate([cc.imag, -cc.real]))
     if loop.B_disturbance_conj is not None:  # an actuator's ki_minus: + bc conj(d)
         bc = loop.B_disturbance_conj[:, j]
         B = B + (np.concatenate([bc.real, bc.imag]) if axis == "x"

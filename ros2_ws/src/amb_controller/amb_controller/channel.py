@@ -7,14 +7,16 @@ Per bearing the settings are a plain dict (the node reads them from the machine 
      "pid": {...} | None, "tf": {...} | None}     # pid/tf: the bearing's own law, if any
 
 and the laws, when given, are the plain settings of :mod:`amb_controller.mimo` (inputs and
-outputs as bearing indices); without them each bearing runs its own ``pid``/``tf``.
+outputs as bearing indices; with ``"on": "axes"`` as axis indices ``2 j + a``, a law on
+real axis signals); without them each bearing runs its own ``pid``/``tf``.
 
 At sample k the measured displacements ``y_k`` [m] (axis order ``A.x, A.y, B.x, ...``)
 are turned back into sensor voltages ``v_k = sensor_gain * y_k`` and each law (its
 inputs' voltages of that sample in, then the amplifiers of its outputs, discretised at the
 loop period) gives the coil currents of its outputs to hold over ``[k, k+1)``. The laws
-are stepped as one block-diagonal system, one matrix product per sample, with the current
-limit and clamping anti-windup of each law on its own
+on bearings are stepped as one block-diagonal system on the x and y columns alike, one
+matrix product per sample; the laws on axes (if any) as a second one on the axis signals;
+each law with its current limit and clamping anti-windup on its own
 (:class:`~amb_controller.discrete.DiscreteController` with groups).
 """
 
@@ -27,7 +29,7 @@ import numpy as np
 from .discrete import METHODS, DiscreteController, combined, discrete_law
 from .mimo import own_law
 
-__all__ = ["ControllerBank", "watchdog_expired", "bearing_settings_error"]
+__all__ = ["ControllerBank", "bearing_settings_error", "on_axes", "watchdog_expired"]
 
 
 def watchdog_expired(last_sample_time: float | None, now: float, timeout: float) -> bool:
@@ -54,27 +56,62 @@ def own_laws(bearings: list[dict]) -> list[dict]:
             for j, s in enumerate(bearings)]
 
 
+def on_axes(law: dict) -> bool:
+    """A law on real axis signals (indices ``2 j + a``), not alike on x and y."""
+    return law.get("on") == "axes"
+
+
 def _check_wiring(laws: list[dict], n_bearings: int) -> None:
-    """Every bearing driven by exactly one law; every index a bearing."""
+    """Every axis driven by exactly one law; every index a bearing (a law on bearings) or an
+    axis (a law on axes)."""
     driven: dict[int, str] = {}
     for law in laws:
         name = law.get("name", "?")
+        axes = on_axes(law)
+        n = 2 * n_bearings if axes else n_bearings
+        what = "axis indices" if axes else "bearing indices"
         for key in ("inputs", "outputs"):
             idx = law.get(key)
             if not idx or any(isinstance(j, bool) or not isinstance(j, (int, np.integer))
-                              or not 0 <= j < n_bearings for j in idx):
-                raise ValueError(f"{name}.{key}: must be bearing indices 0..{n_bearings - 1}, "
-                                 f"got {idx!r}")
+                              or not 0 <= j < n for j in idx):
+                raise ValueError(f"{name}.{key}: must be {what} 0..{n - 1}, got {idx!r}")
             if len(set(idx)) != len(idx):
-                raise ValueError(f"{name}.{key}: a bearing named more than once, got {idx!r}")
+                raise ValueError(f"{name}.{key}: {'an axis' if axes else 'a bearing'} named "
+                                 f"more than once, got {idx!r}")
         for j in law["outputs"]:
-            if j in driven:
-                raise ValueError(f"{name}.outputs: bearing {j} is already driven by "
-                                 f"{driven[j]}")
-            driven[j] = name
-    missing = sorted(set(range(n_bearings)) - set(driven))
+            for a in ((j,) if axes else (2 * j, 2 * j + 1)):
+                if a in driven:
+                    raise ValueError(f"{name}.outputs: axis {a} (bearing {a // 2}) is already "
+                                     f"driven by {driven[a]}")
+                driven[a] = name
+    missing = sorted(set(range(2 * n_bearings)) - set(driven))
+    bearings = sorted({a // 2 for a in missing})
+    if missing and len(missing) == 2 * len(bearings):  # both axes of each
+        raise ValueError(f"laws: bearings {bearings} are driven by no law")
     if missing:
-        raise ValueError(f"laws: bearings {missing} are driven by no law")
+        named = ", ".join(f"bearing {a // 2} {'xy'[a % 2]}" for a in missing)
+        raise ValueError(f"laws: axes {missing} ({named}) are driven by no law")
+
+
+def _axis_limit(s: dict, axis: int) -> float | None:
+    """The current limit [A] of axis ``axis`` (0 x, 1 y) of a bearing's settings."""
+    lim = s.get("max_current")
+    return lim[axis] if isinstance(lim, (list, tuple)) else lim
+
+
+def _discrete(laws: list[dict], bearings: list[dict], dt: float, method: str,
+              axes: bool = False) -> list:
+    """Each law with the amplifiers of its outputs (a law on axes: of the axes' bearings),
+    discretised at ``dt`` [s]."""
+    out = []
+    for law in laws:
+        outs = [bearings[j // 2 if axes else j] for j in law["outputs"]]
+        try:
+            out.append(discrete_law(
+                law, [(s["amp_gain"], s.get("amp_tau", 0.0)) for s in outs], dt, method))
+        except ValueError as exc:
+            raise ValueError(f"{law.get('name', '?')}.{exc}") from exc
+    return out
 
 
 class ControllerBank:
@@ -98,24 +135,33 @@ class ControllerBank:
         self.method = method
         laws = own_laws(bearings) if laws is None else laws
         _check_wiring(laws, len(bearings))
-        self.wiring = [(list(law["inputs"]), list(law["outputs"])) for law in laws]
-        self.law_names = [law.get("name", "?") for law in laws]
-        discrete = []
-        for law in laws:
-            outs = [bearings[j] for j in law["outputs"]]
-            try:
-                discrete.append(discrete_law(
-                    law, [(s["amp_gain"], s.get("amp_tau", 0.0)) for s in outs], dt, method))
-            except ValueError as exc:
-                raise ValueError(f"{law.get('name', '?')}.{exc}") from exc
-        # every law stepped as one system (one product per sample), each clamped on its own
-        system, groups = combined(discrete, self.wiring, len(bearings))
-        self.controller = DiscreteController(
-            system, 2, limit=[s.get("max_current") for s in bearings], groups=groups)
+        nb = len(bearings)
+        paired = [law for law in laws if not on_axes(law)]
+        axial = [law for law in laws if on_axes(law)]
+        self.law_names = [law.get("name", "?") for law in paired + axial]
+        # the laws on bearings, stepped as one system on the x and y columns alike (one
+        # product per sample), each clamped on its own; None if every law is on axes
+        self.wiring = [(list(law["inputs"]), list(law["outputs"])) for law in paired]
+        self.controller = None
+        if paired:
+            system, groups = combined(_discrete(paired, bearings, dt, method), self.wiring,
+                                      nb)
+            self.controller = DiscreteController(
+                system, 2, limit=[s.get("max_current") for s in bearings], groups=groups)
+        # the laws on axes, as one system on the axis signals (one column); None if none
+        self.axis_wiring = [(list(law["inputs"]), list(law["outputs"])) for law in axial]
+        self.axis_controller = None
+        if axial:
+            system, groups = combined(_discrete(axial, bearings, dt, method, axes=True),
+                                      self.axis_wiring, 2 * nb)
+            self.axis_controller = DiscreteController(
+                system, 1, limit=[_axis_limit(bearings[a // 2], a % 2) for a in range(2 * nb)],
+                groups=groups)
         self._gain = np.repeat([float(s["sensor_gain"]) for s in bearings], 2)
         self._out = np.zeros(len(self.names))
         self._v = np.empty(len(self.names))
         self._v2 = self._v.reshape(-1, 2)  # (bearing, axis) view
+        self._v1 = self._v.reshape(-1, 1)  # (axis signal, one column) view
         self.gain_scale = gain_scale
         self.enabled = bool(enabled)
 
@@ -124,12 +170,18 @@ class ControllerBank:
         return len(self.names)
 
     @property
+    def controllers(self) -> list[DiscreteController]:
+        """The stepped systems: the laws on bearings, then the laws on axes (if any)."""
+        return [c for c in (self.controller, self.axis_controller) if c is not None]
+
+    @property
     def gain_scale(self) -> float:
         return self._gain_scale
 
     @gain_scale.setter
     def gain_scale(self, value: float) -> None:
-        self.controller.gain_scale = value  # validates (finite, >= 0)
+        for c in self.controllers:
+            c.gain_scale = value  # validates (finite, >= 0)
         self._gain_scale = float(value)
 
     def enable(self, on: bool) -> None:
@@ -141,7 +193,8 @@ class ControllerBank:
         self.enabled = on
 
     def reset(self) -> None:
-        self.controller.reset()
+        for c in self.controllers:
+            c.reset()
 
     def step(self, positions: np.ndarray) -> np.ndarray:
         """Measured displacements [m] per axis at sample k -> coil currents [A] per axis to
@@ -151,7 +204,12 @@ class ControllerBank:
             out[:] = 0.0
             return out
         np.multiply(positions, self._gain, out=self._v)
-        out[:] = self.controller.step(self._v2).ravel()
+        if self.controller is not None:
+            out[:] = self.controller.step(self._v2).ravel()
+        else:
+            out[:] = 0.0
+        if self.axis_controller is not None:  # its axes are zero rows of the first
+            out += self.axis_controller.step(self._v1).ravel()
         return out
 
     def zero(self) -> np.ndarray:

@@ -1,17 +1,26 @@
-"""Which law drives which bearings: the one description the closed loop, the sampled loop
-and the controller node all consume (filled once from the machine file).
+"""Which law drives which axes: the one description the closed loop, the sampled loop and
+the controller node all consume (filled once from the machine file).
 
-A law maps the sensor voltages of its input bearings [V] to the amplifier commands of its
-output bearings [V]. Every law here acts alike on x and y, so it is one law on the complex
-signals ``q = x + j y`` of those bearings:
+A law maps the sensor voltages of its inputs [V] to the amplifier commands of its outputs
+[V]. It comes in one of two kinds:
 
-- a bearing's own ``controller``: one SISO channel from that bearing to itself;
-- an entry of ``controllers`` with its twin on the other axis (the machine file gives both,
-  with the same numbers): the input matrix, the SISO channels and the output matrix, or a
-  continuous state space.
+- **on bearings** (``on_axes`` False): it acts alike on x and y, so it is one law on the
+  complex signals ``q = x + j y`` of its bearings (indices into ``magnetic_bearings``). A
+  bearing's own ``controller`` given once, a per-axis ``controller`` whose two axes have
+  the same numbers, and an entry of ``controllers`` with a twin on the other axis (the
+  same numbers, the same bearings in the same order) are laws on bearings; every machine
+  the same in x and y has only these, and keeps its complex-coordinate model.
+- **on axes** (``on_axes`` True): a real law on real signals; inputs and outputs are axis
+  indices ``2 j + a`` (bearing ``j``, ``a`` 0 for x, 1 for y) in the signal order ``A.x,
+  A.y, B.x, ...``. A per-axis ``controller`` whose axes differ gives one such law per axis
+  (named ``A.x``, ``A.y``); an entry of ``controllers`` without an equal twin, or one that
+  mixes x and y axes, is one such law.
 
-Plain data only (lists of floats, dicts of PID/TF settings): the controller core realises
-it without reading the machine file (``amb_controller.mimo.law_state_space``).
+Either kind holds ``channels`` (each ``{"pid": ..., "tf": ...}``) between an
+``input_matrix`` (channels x inputs) and an ``output_matrix`` (outputs x channels), or a
+continuous ``state_space``. Plain data only (lists of floats, dicts of PID/TF settings):
+the controller core realises it without reading the machine file
+(``amb_controller.mimo.law_state_space``).
 """
 
 from __future__ import annotations
@@ -30,8 +39,9 @@ def _channel(c: Controller) -> dict:
 
 @dataclass(frozen=True)
 class Law:
-    """One law on the complex signals of some bearings (indices into the machine's
-    ``magnetic_bearings``). Either ``channels`` (each ``{"pid": ..., "tf": ...}``) between
+    """One law: on the complex signals of some bearings (``on_axes`` False; indices into the
+    machine's ``magnetic_bearings``), or on real axis signals (``on_axes`` True; indices
+    ``2 j + a``). Either ``channels`` (each ``{"pid": ..., "tf": ...}``) between
     ``input_matrix`` (channels x inputs) and ``output_matrix`` (outputs x channels), or
     ``state_space`` (``{"A", "B", "C", "D"}``, continuous, inputs to outputs)."""
 
@@ -42,18 +52,26 @@ class Law:
     input_matrix: tuple[tuple[float, ...], ...] = ()
     output_matrix: tuple[tuple[float, ...], ...] = ()
     state_space: dict | None = None
+    on_axes: bool = False
 
     @property
     def siso(self) -> bool:
         """A bearing's own law: one channel from the bearing to itself, unit matrices (the
         test ``amb_controller.discrete`` makes on the settings to keep its realisation)."""
-        return (self.inputs == self.outputs and len(self.inputs) == 1
+        return (not self.on_axes and self.inputs == self.outputs and len(self.inputs) == 1
                 and self.state_space is None and len(self.channels) == 1
                 and self.input_matrix == ((1.0,),) and self.output_matrix == ((1.0,),))
 
+    def output_bearings(self) -> tuple[int, ...]:
+        """The bearings whose axes it drives."""
+        return tuple(sorted({j // 2 for j in self.outputs})) if self.on_axes else self.outputs
+
     def settings(self) -> dict:
-        """The plain dict ``amb_controller.mimo.law_state_space`` realises."""
+        """The plain dict ``amb_controller.mimo.law_state_space`` realises (``"on": "axes"``
+        for a law on axes)."""
         out = {"name": self.name, "inputs": list(self.inputs), "outputs": list(self.outputs)}
+        if self.on_axes:
+            out["on"] = "axes"
         if self.state_space is not None:
             out["state_space"] = self.state_space
         else:
@@ -63,29 +81,73 @@ class Law:
         return out
 
 
-def _mimo(law: ControlLaw, index: dict[str, int]) -> Law:
-    inputs = tuple(index[a.split(".")[0]] for a in law.inputs)
-    outputs = tuple(index[a.split(".")[0]] for a in law.outputs)
+def _own(name: str, index: int, c: Controller, on_axes: bool) -> Law:
+    return Law(name, (index,), (index,), channels=(_channel(c),), input_matrix=((1.0,),),
+               output_matrix=((1.0,),), on_axes=on_axes)
+
+
+def _mimo(law: ControlLaw, index: dict[str, int], on_axes: bool) -> Law:
+    def signal(axis: str) -> int:
+        bearing, a = axis.split(".")
+        return 2 * index[bearing] + "xy".index(a) if on_axes else index[bearing]
+
+    inputs, outputs = tuple(map(signal, law.inputs)), tuple(map(signal, law.outputs))
     if law.state_space is not None:
-        return Law(law.name, inputs, outputs, state_space=law.state_space.model_dump())
+        return Law(law.name, inputs, outputs, state_space=law.state_space.model_dump(),
+                   on_axes=on_axes)
     return Law(law.name, inputs, outputs, channels=tuple(_channel(c) for c in law.channels),
                input_matrix=tuple(map(tuple, law.input_matrix)),
-               output_matrix=tuple(map(tuple, law.output_matrix)))
+               output_matrix=tuple(map(tuple, law.output_matrix)), on_axes=on_axes)
+
+
+def _twins(controllers: list[ControlLaw]) -> dict[int, int]:
+    """x law index -> y law index of every entry of ``controllers`` on x axes only whose
+    twin on the y axes of the same bearings, in the same order, has the same numbers."""
+    def numbers(law: ControlLaw) -> dict:
+        return law.model_dump(exclude={"name", "inputs", "outputs"})
+
+    def bearings(law: ControlLaw, axis: str) -> tuple | None:
+        names = law.inputs + law.outputs
+        if any(not a.endswith("." + axis) for a in names):
+            return None
+        return (len(law.inputs), tuple(a.split(".")[0] for a in names))
+
+    ys = {bearings(law, "y"): j for j, law in enumerate(controllers)
+          if bearings(law, "y") is not None}
+    out = {}
+    for i, law in enumerate(controllers):
+        key = bearings(law, "x")
+        j = ys.get(key) if key is not None else None
+        if j is not None and numbers(controllers[j]) == numbers(law):
+            out[i] = j
+    return out
 
 
 def machine_laws(machine: Machine) -> tuple[Law, ...]:
-    """Every law of ``machine``, in this order: the bearings' own laws (bearing order), then
-    the x-axis law of each twin pair of ``controllers`` (file order; its y twin has the same
-    numbers, which the machine's validation checks)."""
-    laws = [Law(b.name, (j,), (j,), channels=(_channel(b.controller),),
-                input_matrix=((1.0,),), output_matrix=((1.0,),))
-            for j, b in enumerate(machine.magnetic_bearings) if b.controller is not None]
+    """Every law of ``machine``, in this order: the laws on bearings (the bearings' own laws
+    in bearing order, then the x law of each twin pair of ``controllers`` in file order),
+    then the laws on axes (the bearings' per-axis laws that differ, x then y, in bearing
+    order, then the other entries of ``controllers`` in file order)."""
+    laws, on_axes = [], []
+    for j, b in enumerate(machine.magnetic_bearings):
+        axes = b.axis_controllers
+        if axes is None:
+            continue
+        if axes[0] == axes[1]:
+            laws.append(_own(b.name, j, axes[0], on_axes=False))
+        else:
+            on_axes += [_own(f"{b.name}.{a}", 2 * j + k, c, on_axes=True)
+                        for k, (a, c) in enumerate(zip("xy", axes, strict=True))]
     index = {b.name: j for j, b in enumerate(machine.magnetic_bearings)}
-    laws += [_mimo(c, index) for c in machine.controllers if c.inputs[0].endswith(".x")]
-    return tuple(laws)
+    twins = _twins(machine.controllers)
+    paired = set(twins) | set(twins.values())
+    laws += [_mimo(machine.controllers[i], index, on_axes=False) for i in sorted(twins)]
+    on_axes += [_mimo(c, index, on_axes=True) for i, c in enumerate(machine.controllers)
+                if i not in paired]
+    return tuple(laws + on_axes)
 
 
 def law_of(machine: Machine, bearing: str) -> Law:
-    """The law that drives ``bearing``."""
+    """The first law that drives an axis of ``bearing``."""
     j = [b.name for b in machine.magnetic_bearings].index(bearing)
-    return next(law for law in machine_laws(machine) if j in law.outputs)
+    return next(law for law in machine_laws(machine) if j in law.output_bearings())

@@ -347,11 +347,11 @@ class ActuatorAxes(_Section):
     y: Actuator
 
 
-def _actuator_form(value: Any) -> str:
-    """Which form an actuator takes: a dict of the file (validation) or an instance
-    (serialisation)."""
-    if isinstance(value, ActuatorAxes) or (isinstance(value, dict)
-                                           and ("x" in value or "y" in value)):
+def _per_axis_form(value: Any, axes_type: type) -> str:
+    """Which form a per-axis-capable section takes: a dict of the file (validation) or an
+    instance (serialisation)."""
+    if isinstance(value, axes_type) or (isinstance(value, dict)
+                                        and ("x" in value or "y" in value)):
         return "~axes"
     return "~one"
 
@@ -359,7 +359,7 @@ def _actuator_form(value: Any) -> str:
 # one actuator for both axes, or one per axis (the "~" tags are left out of error paths)
 ActuatorField = Annotated[Union[Annotated[Actuator, Tag("~one")],  # noqa: UP007
                                 Annotated[ActuatorAxes, Tag("~axes")]],
-                          Discriminator(_actuator_form)]
+                          Discriminator(lambda v: _per_axis_form(v, ActuatorAxes))]
 
 
 class Lag(_Section):
@@ -435,6 +435,20 @@ class Controller(_Section):
         if self.pid is None and self.tf is None:
             raise ValueError("give pid, tf or both (tf then in series with pid)")
         return self
+
+
+class ControllerAxes(_Section):
+    """A bearing's law given per axis, ``{x: {pid/tf}, y: {pid/tf}}``: e.g. other gains on
+    the gravity-loaded axis."""
+
+    x: Controller
+    y: Controller
+
+
+# one law for both axes, or one per axis (the "~" tags are left out of error paths)
+ControllerField = Annotated[Union[Annotated[Controller, Tag("~one")],  # noqa: UP007
+                                  Annotated[ControllerAxes, Tag("~axes")]],
+                            Discriminator(lambda v: _per_axis_form(v, ControllerAxes))]
 
 
 Entry = Annotated[float, Field(ge=-COEFF_MAX, le=COEFF_MAX)]
@@ -524,7 +538,8 @@ class MagneticBearing(_Section):
     actuator: ActuatorField
     sensor: Lag  # V/m, s
     amplifier: Lag  # A/V, s
-    controller: Controller | None = None  # None: an entry of `controllers` drives it
+    # None: entries of `controllers` drive it; {x: ..., y: ...}: a law per axis
+    controller: ControllerField | None = None
     clearance: float | None = Field(default=None, ge=CLEARANCE[0],
                                     le=CLEARANCE[1])  # m, auxiliary bearing radial clearance
     # Two bearings on one rotor actuator node are refused unless this says why (e.g. a
@@ -563,6 +578,15 @@ class MagneticBearing(_Section):
         """The same ki and ks in x and y (the complex-coordinate model holds it)."""
         (kx, sx), (ky, sy) = self.axis_coefficients
         return kx == ky and sx == sy
+
+    @property
+    def axis_controllers(self) -> tuple[Controller, Controller] | None:
+        """The bearing's own law of the x axis and of the y axis (the same one unless given
+        per axis); None when entries of ``controllers`` drive it."""
+        c = self.controller
+        if c is None:
+            return None
+        return (c.x, c.y) if isinstance(c, ControllerAxes) else (c, c)
 
     @property
     def axis_max_current(self) -> tuple[float | None, float | None]:
@@ -709,44 +733,11 @@ class Machine(_Section):
                     raise ValueError(f"{path}.outputs[{j}]: axis {axis} is already driven by "
                                      f"{driver[axis]}")
                 driver[axis] = path
-        self._laws_the_same_in_x_and_y()
         undriven = [a for a in self.axis_names if a not in driver]
         if undriven:
             raise ValueError(f"magnetic_bearings: axes {undriven} are driven by no law (give "
                              "the bearing a controller, or name them in the outputs of an "
                              "entry of controllers)")
-
-    def _laws_the_same_in_x_and_y(self) -> None:
-        """Until the analyses take laws that differ in x and y, every law on x axes has a
-        twin on the same bearings' y axes with the same numbers (the complex-coordinate
-        model then holds the pair as one law on ``q = x + j y``)."""
-        def key(law: ControlLaw, axis: str) -> tuple:
-            bearings = tuple(a.split(".")[0] for a in law.inputs + law.outputs)
-            return (axis, len(law.inputs), bearings)
-
-        def numbers(law: ControlLaw) -> dict:
-            return law.model_dump(exclude={"name", "inputs", "outputs"})
-
-        by_key: dict[tuple, int] = {}
-        for i, law in enumerate(self.controllers):
-            axes = {a[-1] for a in law.inputs + law.outputs}
-            if len(axes) > 1:
-                raise ValueError(
-                    f"controllers[{i}]: a law that mixes x and y axes (cross-axis feedback) is "
-                    "not supported yet; give one law on x axes and its twin on the y axes")
-            by_key[key(law, axes.pop())] = i
-        for i, law in enumerate(self.controllers):
-            axis = law.inputs[0][-1]
-            j = by_key.get(key(law, "y" if axis == "x" else "x"))
-            twin = None if j is None else self.controllers[j]
-            if twin is None or numbers(twin) != numbers(law):
-                other = "y" if axis == "x" else "x"
-                why = ("has no twin" if twin is None
-                       else f"differs from its twin {twin.name!r} (controllers[{j}])")
-                raise ValueError(
-                    f"controllers[{i}]: law {law.name!r} on the {axis} axes {why} on the "
-                    f"{other} axes of the same bearings in the same order; laws that differ "
-                    "in x and y are not supported yet (give the same law on both axes)")
 
     # --- construction ---------------------------------------------------------------------
 

@@ -1,0 +1,405 @@
+"""Laws that differ in x and y, or mix them: a bearing's law given per axis, and entries of
+``controllers`` without an equal twin on the other axis.
+
+Such a law is a real law on real axis signals. On the complex signals ``q = x + j y`` it
+has a term in ``conj(q)`` (amb_analysis.closed_loop.axis_law_matrices): the model of
+``[q, conj(q)]``, as for supports or actuators that differ in x and y.
+
+References:
+- the closed loop written in real x/y coordinates from the same pieces, each axis with its
+  own SISO chain and law (``test_anisotropic_supports.real_xy_closed_loop``), for the
+  spectrum at rest and at speed, the unbalance ellipses, the static response, the
+  sensitivity of each axis and the root locus, with and without actuators biased per axis;
+- a rigid rotor on two AMBs under translation/tilt control with cross feedback between
+  the planes (a law that mixes x and y): the quartic and quintic written from its equations
+  of motion (derived below), at rest and at speed;
+- a per-axis law with the same numbers twice is the isotropic model bit for bit, and one
+  law that reads and drives both planes without cross terms is the isotropic model to
+  round-off, through every analysis;
+- the sampled loop tends to the continuous one as dt -> 0, and the offline twin (the
+  cores the nodes run) follows the sampled-loop matrix sample for sample.
+
+Derivation of the cross-feedback reference (``test_mimo_control`` derives the rest): the
+COG law of each plane reads translation ``g q`` and tilt ``g a t`` and adds, to the tilt
+command of the x plane, ``-k F(s)`` times the y plane's tilt reading, and to that of the y
+plane ``+k F(s)`` times the x plane's, ``F(s) = s / (tau s + 1)``. In complex coordinates
+the tilt command is then ``u_r = (C_r(s) + j k F(s)) g a t``, so the conical equation of
+``test_mimo_control`` becomes, with ``C_r = kc N_r / D_r``,
+
+    (It s^2 - j Omega Ip s - 2 a^2 ks) D_r (tau s + 1) + 2 a^2 K (kc N_r (tau s + 1)
+        + j k s D_r) = 0
+
+(a quintic); the cylindrical quartic is unchanged. The real loop's spectrum is that of
+``q`` and of ``conj(q)``: these roots and their conjugates.
+"""
+
+from __future__ import annotations
+
+import copy
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.linalg as la
+from test_anisotropic_sampled import sampled_matrix_positions
+from test_anisotropic_supports import (
+    matched,
+    real_xy_closed_loop,
+    sensitivities_match_the_real_loop,
+)
+from test_mimo_control import (
+    A_HALF,
+    GAIN,
+    JP_DISK,
+    JT_DISK,
+    KA,
+    KI,
+    KS,
+    M_DISK,
+    M_END,
+    OD,
+    RHO,
+    TILT,
+    TRANSLATION,
+    matched_error,
+    pid_polynomials,
+    rigid_rotor,
+)
+
+import amb_analysis as aa
+from amb_analysis.closed_loop import closed_loop
+from amb_analysis.sampled_loop import SampledLoop
+from amb_analysis.simulate import simulate
+from amb_model.control_laws import machine_laws
+from amb_model.loads import static_force, unbalance_force
+from amb_model.machine import Machine, MachineError
+
+RIG = Path(__file__).resolve().parents[2] / "config" / "machines" / "rig_two_bearing.yaml"
+RPM = np.pi / 30
+PID = Machine.from_yaml(RIG).magnetic_bearings[0].controller.pid.model_dump()
+PID_Y = {**PID, "kc": 2.2, "td": 5.0e-4}  # a stiffer, less damped law on the y axes
+
+
+def per_axis_rig(y: dict = PID_Y, full: bool = True, i0_y: float | None = None) -> Machine:
+    """The rig with its PID on x and ``y`` on y at both bearings; ``i0_y``: the actuators
+    biased to that current in y too; ``full``: no reduction (the real x/y reference is
+    unreduced)."""
+    rig = Machine.from_yaml(RIG)
+    d = (rig.with_model(guyan=False, n_modes=None) if full else rig).model_dump(
+        exclude_unset=True)
+    for b in d["magnetic_bearings"]:
+        b["controller"] = {"x": {"pid": PID}, "y": {"pid": y}}
+        if i0_y is not None:
+            b["actuator"] = {"x": b["actuator"], "y": {**b["actuator"], "i0": i0_y}}
+    return Machine.from_dict(d)
+
+
+def isotropic_rig(pid: dict, full: bool = True) -> Machine:
+    rig = Machine.from_yaml(RIG)
+    d = (rig.with_model(guyan=False, n_modes=None) if full else rig).model_dump(
+        exclude_unset=True)
+    for b in d["magnetic_bearings"]:
+        b["controller"] = {"pid": pid}
+    return Machine.from_dict(d)
+
+
+def relative_error(got: np.ndarray, ref: np.ndarray) -> float:
+    assert got.size == ref.size, (got.size, ref.size)
+    return float(np.max(np.abs(got - matched(got, ref)) / np.maximum(np.abs(ref), 1.0)))
+
+
+# --- the same law on both axes -------------------------------------------------------------
+
+def test_a_per_axis_law_with_the_same_numbers_twice_is_the_isotropic_model_bit_for_bit():
+    same, iso = per_axis_rig(y=PID, full=False), Machine.from_yaml(RIG)
+    assert not any(law.on_axes for law in machine_laws(same))
+    for speed in (0.0, 1500.0):
+        assert np.array_equal(aa.eigenvalues(same, speed), aa.eigenvalues(iso, speed))
+    runs = [simulate(m, 2e-5, 200, initial_offset=5e-5 - 3e-5j) for m in (same, iso)]
+    assert np.array_equal(runs[0].positions, runs[1].positions)
+
+
+def one_law_on_both_planes(d: dict) -> Machine:
+    """Each bearing's PID as one law that reads and drives both of its axes (unit
+    matrices, no cross terms): a law that mixes x and y, so a law on axes."""
+    for b in d["magnetic_bearings"]:
+        pid = b.pop("controller")["pid"]
+        d.setdefault("controllers", []).append({
+            "name": f"both_{b['name']}", "inputs": [f"{b['name']}.x", f"{b['name']}.y"],
+            "outputs": [f"{b['name']}.x", f"{b['name']}.y"],
+            "input_matrix": [[1.0, 0.0], [0.0, 1.0]], "channels": [{"pid": pid}] * 2,
+            "output_matrix": [[1.0, 0.0], [0.0, 1.0]]})
+    return Machine.from_dict(d)
+
+
+def test_one_law_on_both_planes_without_cross_terms_is_the_isotropic_model_in_every_analysis():
+    """The model of [q, conj(q)] of an isotropic loop: each mode and its mirror image, the
+    same circles, the same sensitivity, the same sampled loop."""
+    iso = Machine.from_yaml(RIG)
+    m = one_law_on_both_planes(iso.model_dump(exclude_unset=True))
+    assert all(law.on_axes for law in machine_laws(m))
+    assert closed_loop(m, anisotropic=True).A_conj is not None
+    for speed in (0.0, 9000 * RPM):
+        s = aa.eigenvalues(iso, speed)
+        assert relative_error(aa.eigenvalues(m, speed), np.concatenate([s, s.conj()])) < 1e-10
+    speeds = np.array([300.0, 900.0])
+    r, ref = aa.unbalance_response(m, speeds), aa.unbalance_response(iso, speeds)
+    scale = np.abs(ref.displacement).max()
+    assert np.abs(r.forward - ref.displacement).max() < 1e-9 * scale
+    assert np.abs(r.backward).max() < 1e-9 * scale  # circles
+    assert np.abs(r.current - ref.current).max() < 1e-9 * np.abs(ref.current).max()
+    st, st_ref = aa.static_response(m), aa.static_response(iso)
+    assert np.abs(st.current - st_ref.current).max() < 1e-9 * np.abs(st_ref.current).max()
+    f = np.array([10.0, 200.0, 1350.0])
+    for axis in ("x", "y"):
+        got = aa.sensitivity(m, "B", f, speed=600.0, axis=axis).S
+        want = aa.sensitivity(iso, "B", f, speed=600.0, axis=axis).S
+        assert np.abs(got - want).max() < 1e-9
+    z = aa.discrete_eigenvalues(iso, 600.0, 2e-5)
+    assert relative_error(aa.discrete_eigenvalues(m, 600.0, 2e-5),
+                          np.concatenate([z, z.conj()])) < 1e-9
+
+
+# --- laws that differ in x and y, against the real x/y loop -------------------------------
+
+@pytest.mark.parametrize("i0_y", [None, 3.0], ids=["isotropic actuators", "biased in y"])
+@pytest.mark.parametrize("speed_rpm", [0.0, 9000.0])
+def test_per_axis_laws_give_the_real_xy_loop_spectrum(speed_rpm, i0_y):
+    m = per_axis_rig(i0_y=i0_y)
+    speed = speed_rpm * RPM
+    got = aa.eigenvalues(m, speed)
+    assert relative_error(got, la.eigvals(real_xy_closed_loop(m, speed)[0])) < 1e-8
+    if speed == 0.0 and i0_y is None:  # at rest x and y separate: the two isotropic loops
+        ref = np.concatenate([aa.eigenvalues(isotropic_rig(PID), 0.0),
+                              aa.eigenvalues(isotropic_rig(PID_Y), 0.0)])
+        assert relative_error(got, ref) < 1e-10  # measured 1.7e-13 (reduced rig)
+
+
+def test_unbalance_orbits_with_per_axis_laws_are_the_real_xy_ellipses():
+    m = per_axis_rig(i0_y=3.0)
+    speeds = np.array([400.0, 1200.0])
+    r = aa.unbalance_response(m, speeds, list(range(m.n_nodes)))
+    assert r.elliptical
+    for i, w in enumerate(speeds):
+        A, Bf, Cq, model = real_xy_closed_loop(m, w)
+        F = w**2 * unbalance_force(m, model)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", la.LinAlgWarning)
+            X = la.solve(1j * w * np.eye(A.shape[0]) - A, Bf @ np.concatenate([F, -1j * F]))
+        q = Cq @ X
+        n, t = model.n_dofs, model.translation_dofs
+        Xu, Yv = q[:n][t], q[n:][t]
+        zp, zm = (Xu + 1j * Yv) / 2, (Xu.conj() + 1j * Yv.conj()) / 2
+        scale = np.max(np.abs(zp))
+        assert np.max(np.abs(r.forward[i] - zp)) < 1e-8 * scale
+        assert np.max(np.abs(r.backward[i] - zm)) < 1e-8 * scale
+        assert np.max(np.abs(r.backward[i])) > 1e-3 * scale  # ellipses, not circles
+
+
+def test_the_static_response_with_per_axis_laws_matches_the_real_xy_loop():
+    """Gravity on a rig biased in y: the sag and the y currents that hold it, the current
+    read through the laws' conj(q) terms."""
+    m = per_axis_rig(i0_y=3.0)
+    got = aa.static_response(m)
+    A, Bf, Cq, model = real_xy_closed_loop(m, 0.0)
+    F = static_force(m, model)
+    x = la.solve(-A, Bf @ np.concatenate([F.real, F.imag]))
+    q = Cq @ x
+    n, t = model.n_dofs, model.translation_dofs
+    z = q[:n][t] + 1j * q[n:][t]
+    assert np.max(np.abs(got.displacement - z)) < 1e-8 * np.max(np.abs(z))
+    # the same force balance as with one law: the integrators set the currents
+    iso = aa.static_response(per_axis_rig(y=PID, i0_y=3.0))
+    assert np.abs(got.current - iso.current).max() < 1e-8 * np.abs(iso.current).max()
+    assert np.abs(iso.current.imag).min() > 0.1  # it does carry the weight [A]
+
+
+@pytest.mark.parametrize("speed_rpm", [0.0, 9000.0])
+def test_the_sensitivity_of_each_axis_with_per_axis_laws_matches_the_real_xy_loop(speed_rpm):
+    m = per_axis_rig()
+    speed = speed_rpm * RPM
+    f = np.array([5.0, 60.0, 200.0, 900.0, 1350.0])
+    A = real_xy_closed_loop(m, speed)[0]
+    mags = sensitivities_match_the_real_loop(m, A, f, speed)
+    assert np.max(np.abs(mags[0] - mags[1])) > 1e-2  # x and y differ
+
+
+def test_the_root_locus_with_per_axis_laws_is_the_real_xy_loop_at_each_gain():
+    m = per_axis_rig()
+    gains = np.array([0.6, 1.4])
+    r = aa.root_locus(m, 3000 * RPM, gains)
+    for i, g in enumerate(gains):
+        scaled = per_axis_rig(y={**PID_Y, "kc": PID_Y["kc"] * g})
+        d = scaled.model_dump(exclude_unset=True)
+        for b in d["magnetic_bearings"]:
+            b["controller"]["x"]["pid"]["kc"] *= g
+        s = la.eigvals(real_xy_closed_loop(Machine.from_dict(d), 3000 * RPM)[0])
+        want, got = s[s.imag > 1.0], r.eigenvalues[i][r.eigenvalues[i].imag > 1.0]
+        assert relative_error(got, want) < 1e-8
+
+
+PD_Y = {"kc": 2.0, "td": 6.0e-4, "tau_d": 8.0e-5}  # no integral action: 1 state
+
+
+def test_the_campbell_diagram_with_per_axis_laws_tracks_modes_of_the_real_spectrum():
+    m = per_axis_rig(full=False)
+    speeds = np.linspace(0.0, 1500.0, 6)
+    c = aa.campbell(m, speeds)
+    for i, w in enumerate(speeds):
+        s = aa.eigenvalues(m, w)
+        assert max(np.min(np.abs(s - z)) / max(abs(z), 1.0) for z in c.eigenvalues[i]) < 1e-9
+    mech = [k for k in c.kind if k.endswith("mechanical")]
+    assert "forward mechanical" in mech and "backward mechanical" in mech
+
+
+def test_laws_of_different_orders_pair_across_bearings_and_match_the_real_xy_loop():
+    """A PID on x (2 states) and a PD on y (1 state) at both bearings: 6 real states, paired
+    across the bearings' laws."""
+    m = per_axis_rig(y=PD_Y)
+    assert sum(w.law.n_states for w in closed_loop(m, anisotropic=True).laws) == 6
+    for speed in (0.0, 6000 * RPM):
+        got = aa.eigenvalues(m, speed)
+        assert relative_error(got, la.eigvals(real_xy_closed_loop(m, speed)[0])) < 1e-8
+
+
+def test_laws_of_an_odd_number_of_states_together_are_refused_by_the_continuous_analyses():
+    """A PID on x and a PD on y at bearing A only (B keeps its PID on both axes): 3 states
+    that do not pair into complex ones. The sampled loop (real law states beside
+    [x, conj(x)]) takes them, so the twin's start-up check does."""
+    d = per_axis_rig(y=PD_Y, full=False).model_dump(exclude_unset=True)
+    d["magnetic_bearings"][1]["controller"] = {"pid": PID}
+    m = Machine.from_dict(d)
+    with pytest.raises(MachineError, match=r"the laws that differ in x and y have 3 states "
+                                           r"together \(A.x 2, A.y 1\)"):
+        aa.eigenvalues(m, 0.0)
+    loop = SampledLoop(m, 2e-5)
+    z = loop.eigenvalues(0.0)
+    assert z.size == loop.matrix(0.0).shape[0] and np.all(np.isfinite(z))
+    assert z.real.max() < 0  # the rig levitates with it
+
+
+def test_the_analyses_that_do_not_take_laws_on_axes_say_so():
+    m = per_axis_rig(full=False)
+    with pytest.raises(MachineError, match=r"laws \['A.x', 'A.y', 'B.x', 'B.y'\]: laws that "
+                                           "differ in x and y"):
+        closed_loop(m)  # a caller that does not take A_conj
+    with pytest.raises(MachineError, match="other laws in x and y"):
+        aa.critical_speed_map(m, [1e5, 1e6])
+
+
+# --- the sampled loop and the twin --------------------------------------------------------
+
+def test_the_sampled_loop_with_per_axis_laws_tends_to_the_continuous_loop():
+    m = per_axis_rig(full=False)
+    s = aa.eigenvalues(m, 600.0)
+    slow = s[(np.abs(s) < 3e3) & (s.imag > 1.0)]
+
+    def error(dt: float) -> float:
+        d = SampledLoop(m, dt).eigenvalues(600.0)
+        return max(np.min(np.abs(d - w)) / abs(w) for w in slow)
+
+    e1, e2 = error(2e-5), error(5e-6)
+    assert e2 < e1 / 3  # first order: measured 9.7e-3 at 2e-5 s, 2.4e-3 at 5e-6 s
+    assert e2 < 5e-3
+
+
+@pytest.mark.parametrize("i0_y", [None, 3.0], ids=["isotropic actuators", "biased in y"])
+def test_the_offline_twin_with_per_axis_laws_follows_the_sampled_loop_matrix(i0_y):
+    """The twin core and the controller bank (what the nodes run) against the matrix of
+    [state, conj(state), law states]."""
+    d = per_axis_rig(full=False, i0_y=i0_y).model_dump(exclude_unset=True)
+    d["gravity"], d["unbalance"] = False, []  # T is homogeneous
+    m = Machine.from_dict(d)
+    dt, steps, offset = 2e-5, 400, 2e-5 - 1e-5j
+    sim = simulate(m, dt, steps, initial_offset=offset)
+    ref = sampled_matrix_positions(m, dt, steps, offset)
+    assert sim.positions.shape == ref.shape
+    assert np.max(np.abs(sim.positions - ref)) < 1e-9 * np.max(np.abs(ref))
+    assert np.abs(ref[-1]).max() < 0.5 * np.abs(ref[0]).max()  # it levitates
+    x, y = ref[:, 0::2], ref[:, 1::2]  # x and y answer the offset differently
+    assert np.max(np.abs(x / np.abs(x).max() - y / np.abs(y).max())) > 1e-2
+
+
+# --- cross feedback between the planes: a law that mixes x and y ---------------------------
+
+TAU_CROSS, K_CROSS = 2.0e-4, 2.0e-4  # s; V/V s: the cross feedback F(s) = s / (tau s + 1)
+
+
+def cross_fed_rigid_rotor() -> Machine:
+    """The rigid rotor of ``test_mimo_control`` under one law over all four axes: the COG
+    channels of each plane and the cross feedback of the tilt (module docstring)."""
+    d = rigid_rotor().model_dump(exclude_unset=True)
+    cross = {"tf": {"num": [1.0, 0.0], "den": [TAU_CROSS, 1.0]}}
+    k = K_CROSS
+    d["controllers"] = [{
+        "name": "cog_cross", "inputs": ["A.x", "B.x", "A.y", "B.y"],
+        "outputs": ["A.x", "B.x", "A.y", "B.y"],
+        # channels: translation x, tilt x, translation y, tilt y, F on tilt x, F on tilt y
+        "input_matrix": [[0.5, 0.5, 0, 0], [-0.5, 0.5, 0, 0], [0, 0, 0.5, 0.5],
+                         [0, 0, -0.5, 0.5], [-0.5, 0.5, 0, 0], [0, 0, -0.5, 0.5]],
+        "channels": [{"pid": TRANSLATION}, {"pid": TILT}, {"pid": TRANSLATION}, {"pid": TILT},
+                     cross, cross],
+        # v_A = u_t - u_r, v_B = u_t + u_r; u_r,x = r_x - k F t_y, u_r,y = r_y + k F t_x
+        "output_matrix": [[1, -1, 0, 0, 0, k], [1, 1, 0, 0, 0, -k], [0, 0, 1, -1, -k, 0],
+                          [0, 0, 1, 1, k, 0]]}]
+    return Machine.from_dict(d)
+
+
+def cross_fed_roots(speed: float) -> np.ndarray:
+    """Roots of the cylindrical quartic and the cross-fed conical quintic, with their
+    conjugates (the loop of conj(q))."""
+    length = 2 * A_HALF
+    m_shaft = RHO * np.pi * OD**2 / 4 * length
+    r2 = (OD / 2) ** 2
+    m = M_DISK + 2 * M_END + m_shaft
+    It = JT_DISK + 2 * M_END * A_HALF**2 + m_shaft * (length**2 / 12 + r2 / 4)
+    Ip = JP_DISK + m_shaft * r2 / 2
+    K = KI * KA * GAIN
+    Nt, Dt = pid_polynomials(TRANSLATION)
+    Nr, Dr = pid_polynomials(TILT)
+    lag = [TAU_CROSS, 1.0]
+    cyl = np.polyadd(np.polymul([m, 0.0, -2 * KS], Dt), 2 * K * TRANSLATION["kc"] * Nt)
+    con = np.polyadd(np.polymul(np.polymul([It, -1j * speed * Ip, -2 * A_HALF**2 * KS], Dr),
+                                lag),
+                     2 * A_HALF**2 * K * np.polyadd(TILT["kc"] * np.polymul(Nr, lag),
+                                                    1j * K_CROSS * np.polymul([1.0, 0.0], Dr)))
+    roots = np.concatenate([np.roots(cyl), np.roots(con)])
+    return np.concatenate([roots, roots.conj()])
+
+
+@pytest.mark.parametrize("speed", [0.0, 1500.0])
+def test_cross_feedback_between_the_planes_gives_the_cross_fed_quintic(speed):
+    m = cross_fed_rigid_rotor()
+    assert [law.on_axes for law in machine_laws(m)] == [True]
+    got = aa.eigenvalues(m, speed)
+    ref = cross_fed_roots(speed)
+    assert np.all(ref.real < 0)
+    assert matched_error(got, ref) < 1e-9
+    # the cross feedback moves the conical roots (not a term that drops out)
+    plain = aa.eigenvalues(rigid_rotor(), speed)
+    plain = np.concatenate([plain, plain.conj()])
+    assert max(np.min(np.abs(plain - r)) / abs(r) for r in ref) > 1e-3
+
+
+def test_the_sampled_cross_fed_loop_tends_to_the_continuous_one_and_the_twin_follows_it():
+    m = cross_fed_rigid_rotor()
+    slow = cross_fed_roots(1500.0)
+    slow = slow[np.abs(slow) < 3e3]
+
+    def error(dt: float) -> float:
+        d = SampledLoop(m, dt).eigenvalues(1500.0)
+        return max(np.min(np.abs(d - w)) / abs(w) for w in slow)
+
+    e1, e2 = error(2e-5), error(5e-6)
+    assert e2 < e1 / 3 and e2 < 5e-3  # first order: measured 1.3e-2 at 2.5e-5 s
+    dt, steps, offset = 5e-5, 300, 2e-5 - 1e-5j
+    sim = simulate(m, dt, steps, initial_offset=offset)
+    ref = sampled_matrix_positions(m, dt, steps, offset)
+    assert np.max(np.abs(sim.positions - ref)) < 1e-9 * np.max(np.abs(ref))
+
+
+def test_the_machine_file_of_a_per_axis_law_reads_back():
+    m = per_axis_rig(full=False)
+    again = Machine.from_dict(copy.deepcopy(m.model_dump(exclude_unset=True)))
+    assert again == m and machine_laws(again) == machine_laws(m)
