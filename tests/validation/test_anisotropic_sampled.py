@@ -109,13 +109,14 @@ def test_the_sampled_loop_tends_to_the_continuous_loop_as_dt_goes_to_zero():
     assert e2 < 5e-3  # measured 2.2e-3 (and 8.7e-3 at 2e-5 s)
 
 
-def sampled_matrix_positions(m: Machine, dt: float, steps: int, offset: complex) -> np.ndarray:
+def sampled_matrix_positions(m: Machine, dt: float, steps: int, offset: complex,
+                             delay_steps: int = 0) -> np.ndarray:
     """Measured displacements per axis (A.x, A.y, B.x, ...) of samples 0..steps from the
     sampled loop's transition matrix alone, the rotor released at ``offset`` (rigid, at
     rest): the reference of the offline twin. The matrix is that of ``[state,
     conj(state)]`` when the machine differs in x and y (and ``[state, conj(state), r]``
-    with laws on axes, ``r`` their real states)."""
-    loop = SampledLoop(m, dt)
+    with laws on axes, ``r`` their real states); ``delay_steps`` samples of input delay."""
+    loop = SampledLoop(m, dt, delay_steps=delay_steps)
     T = loop.matrix(0.0)
     nr = 0 if loop.axis_law is None else loop.axis_law.law.n_states
     doubled = loop.sensed.A_conj is not None or nr > 0

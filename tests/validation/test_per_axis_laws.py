@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.linalg as la
+import test_anisotropic_supports
 from test_anisotropic_sampled import sampled_matrix_positions
 from test_anisotropic_supports import (
     matched,
@@ -79,6 +80,9 @@ RIG = Path(__file__).resolve().parents[2] / "config" / "machines" / "rig_two_bea
 RPM = np.pi / 30
 PID = Machine.from_yaml(RIG).magnetic_bearings[0].controller.pid.model_dump()
 PID_Y = {**PID, "kc": 2.2, "td": 5.0e-4}  # a stiffer, less damped law on the y axes
+# a cross-coupled, anisotropic seal at the disk (node 6): the plant's own conj(q) terms
+SEAL = {"node": 6, "kxx": 2.0e5, "kyy": 5.0e4, "kxy": 3.0e4, "kyx": -8.0e4, "cxx": 40.0,
+        "cyy": 10.0}
 
 
 def per_axis_rig(y: dict = PID_Y, full: bool = True, i0_y: float | None = None) -> Machine:
@@ -225,6 +229,56 @@ def test_the_sensitivity_of_each_axis_with_per_axis_laws_matches_the_real_xy_loo
     assert np.max(np.abs(mags[0] - mags[1])) > 1e-2  # x and y differ
 
 
+def lag_free_rig(mixed: bool = False) -> Machine:
+    """Per-axis laws, actuators biased in y and the seal, with amplifiers and sensors
+    without lag: the current then follows the law's output at once (``amp.D != 0``), so
+    the currents carry the laws' conj(q) terms; ``mixed``: bearing B's PID given once."""
+    d = per_axis_rig(i0_y=3.0).model_dump(exclude_unset=True)
+    d["supports"] = [SEAL]
+    for b in d["magnetic_bearings"]:
+        b["amplifier"]["tau"] = b["sensor"]["tau"] = 0.0
+    if mixed:
+        d["magnetic_bearings"][1]["controller"] = {"pid": PID}
+    return Machine.from_dict(d)
+
+
+@pytest.mark.parametrize("mixed", [False, True], ids=["laws on axes", "beside a bearing law"])
+def test_the_currents_of_per_axis_laws_without_lags_match_the_real_xy_loop(mixed):
+    """Spectrum, unbalance currents (forward and backward), static currents and the
+    sensitivity of each axis: the real x/y loop's current of an axis is ``ka`` times its
+    amplifier input (no amplifier lag)."""
+    m = lag_free_rig(mixed)
+    loop = closed_loop(m, anisotropic=True)
+    assert np.abs(loop.C_current_conj).max() > 0  # the terms under test are there
+    assert relative_error(aa.eigenvalues(m, 900.0),
+                          la.eigvals(real_xy_closed_loop(m, 900.0)[0])) < 1e-8
+    ka = np.array([b.amplifier.gain for b in m.magnetic_bearings])
+    speeds = np.array([500.0, 1500.0])
+    r = aa.unbalance_response(m, speeds)
+    for i, w in enumerate(speeds):
+        A, Bf, Cq, model = real_xy_closed_loop(m, w)
+        reads = np.array([read for read, _ in test_anisotropic_supports.INJECTIONS])
+        F = w**2 * unbalance_force(m, model)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", la.LinAlgWarning)
+            X = la.solve(1j * w * np.eye(A.shape[0]) - A, Bf @ np.concatenate([F, -1j * F]))
+        ix, iy = ka * (reads[0::2] @ X), ka * (reads[1::2] @ X)
+        ip, im = (ix + 1j * iy) / 2, (ix.conj() + 1j * iy.conj()) / 2
+        scale = np.abs(ip).max()
+        assert np.abs(r.current[i] - ip).max() < 1e-8 * scale
+        assert np.abs(r.current_backward[i] - im).max() < 1e-8 * scale
+        assert np.abs(im).max() > 1e-3 * scale
+    got = aa.static_response(m)
+    A, Bf, Cq, model = real_xy_closed_loop(m, 0.0)
+    reads = np.array([read for read, _ in test_anisotropic_supports.INJECTIONS])
+    F = static_force(m, model)
+    x = la.solve(-A, Bf @ np.concatenate([F.real, F.imag]))
+    i_ref = ka * (reads[0::2] @ x) + 1j * ka * (reads[1::2] @ x)
+    assert np.abs(got.current - i_ref).max() < 1e-8 * np.abs(i_ref).max()
+    f = np.array([5.0, 200.0, 1350.0])
+    sensitivities_match_the_real_loop(m, real_xy_closed_loop(m, 900.0)[0], f, 900.0)
+
+
 def test_the_root_locus_with_per_axis_laws_is_the_real_xy_loop_at_each_gain():
     m = per_axis_rig()
     gains = np.array([0.6, 1.4])
@@ -279,10 +333,32 @@ def test_laws_of_an_odd_number_of_states_together_are_refused_by_the_continuous_
     assert z.real.max() < 0  # the rig levitates with it
 
 
+def test_the_sensitivity_verdicts_check_both_axes_of_laws_that_differ():
+    """The report, the analysis node and the demo check the axes ``sensitivity_axes``
+    names: y too when only the laws differ (a y law with little damping: zone D on y
+    while x is in zone B)."""
+    from amb_analysis.report import design_report
+    from amb_analysis.sensitivity import sensitivity_axes
+    from amb_model.plant import anisotropic_parts
+
+    weak_y = per_axis_rig(y={**PID, "td": 0.6 * PID["td"]}, full=False)
+    assert anisotropic_parts(weak_y) == [f"magnetic_bearings[{j}].controller" for j in (0, 1)]
+    assert sensitivity_axes(weak_y) == ("x", "y")
+    assert sensitivity_axes(per_axis_rig(y=PID, full=False)) == ("x",)
+    f = np.geomspace(1.0, 5000.0, 400)
+    zones = {a: aa.sensitivity(weak_y, "A", f, axis=a).zone for a in "xy"}
+    assert zones == {"x": "B", "y": "D"}, zones
+    rep = design_report(weak_y)
+    name, verdict, detail = next(v for v in rep.verdicts if "sensitivity" in v[0])
+    assert verdict != "PASS" and "A.y" in detail, (name, verdict, detail)
+
+
 def test_the_analyses_that_do_not_take_laws_on_axes_say_so():
     m = per_axis_rig(full=False)
-    with pytest.raises(MachineError, match=r"laws \['A.x', 'A.y', 'B.x', 'B.y'\]: laws that "
-                                           "differ in x and y"):
+    with pytest.raises(MachineError, match=r"^magnetic_bearings\[0\].controller, "
+                                           r"magnetic_bearings\[1\].controller \(laws "
+                                           r"\['A.x', 'A.y', 'B.x', 'B.y'\]\): laws that differ "
+                                           "in x and y"):
         closed_loop(m)  # a caller that does not take A_conj
     with pytest.raises(MachineError, match="other laws in x and y"):
         aa.critical_speed_map(m, [1e5, 1e6])
@@ -304,16 +380,25 @@ def test_the_sampled_loop_with_per_axis_laws_tends_to_the_continuous_loop():
     assert e2 < 5e-3
 
 
-@pytest.mark.parametrize("i0_y", [None, 3.0], ids=["isotropic actuators", "biased in y"])
-def test_the_offline_twin_with_per_axis_laws_follows_the_sampled_loop_matrix(i0_y):
+@pytest.mark.parametrize("delay", [0, 2])
+@pytest.mark.parametrize("case", ["per-axis", "biased in y", "biased, seal", "mixed"])
+def test_the_offline_twin_with_per_axis_laws_follows_the_sampled_loop_matrix(case, delay):
     """The twin core and the controller bank (what the nodes run) against the matrix of
-    [state, conj(state), law states]."""
-    d = per_axis_rig(full=False, i0_y=i0_y).model_dump(exclude_unset=True)
+    [state, conj(state), law states], in the same sample and with ``delay`` samples of
+    input delay (the realtime twin runs one): laws on axes alone, with actuators biased in
+    y, with a cross-coupled seal too (the plant's own conj terms), and beside a law on a
+    bearing (bearing B's PID given once)."""
+    d = per_axis_rig(full=False, i0_y=None if case == "per-axis" else 3.0).model_dump(
+        exclude_unset=True)
+    if case == "biased, seal":
+        d["supports"] = [SEAL]
+    if case == "mixed":
+        d["magnetic_bearings"][1]["controller"] = {"pid": PID}
     d["gravity"], d["unbalance"] = False, []  # T is homogeneous
     m = Machine.from_dict(d)
     dt, steps, offset = 2e-5, 400, 2e-5 - 1e-5j
-    sim = simulate(m, dt, steps, initial_offset=offset)
-    ref = sampled_matrix_positions(m, dt, steps, offset)
+    sim = simulate(m, dt, steps, initial_offset=offset, input_delay_steps=delay)
+    ref = sampled_matrix_positions(m, dt, steps, offset, delay_steps=delay)
     assert sim.positions.shape == ref.shape
     assert np.max(np.abs(sim.positions - ref)) < 1e-9 * np.max(np.abs(ref))
     assert np.abs(ref[-1]).max() < 0.5 * np.abs(ref[0]).max()  # it levitates

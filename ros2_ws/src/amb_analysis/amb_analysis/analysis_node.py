@@ -181,7 +181,7 @@ class AnalysisNode(Node):
         f = np.geomspace(1.0, float(p["frequency_max_hz"]), int(p["n_frequencies"]))
         files, summary = [], {}
         for name in names:
-            worst = None  # both axes when they differ (anisotropic supports): the worse one
+            worst = None  # both axes when the machine differs in x and y: the worse one
             for axis in sensitivity_axes(p["m"]):
                 r = aa.sensitivity(p["m"], name, f, speed=float(p["speed_rpm"]) * RPM,
                                    axis=axis)

@@ -1,6 +1,7 @@
 """The exact closed loop A_CL(Omega) of eq. 22-23, controller states included.
 
-Signal chain of each bearing (complex signals, the same real law on x and y):
+Signal chain of each bearing (complex signals; a law that differs in x and y or mixes
+them adds conj terms, :func:`axis_law_matrices`):
 displacement at the sensor ``y_s`` -> sensor ``ks/(tau_s s + 1)`` -> ``v_t`` -> the law
 that reads it (the bearing's own PID and/or TF, or an entry of ``controllers`` over
 several bearings: ``amb_model.control_laws``) -> ``v_c`` (amplifier input) ->
@@ -9,7 +10,8 @@ amplifier ``ka/(tau_a s + 1)`` -> control current ``i_c`` -> actuator force
 stiffness ``ki ka kc ksens - ks``).
 
 State order of the closed loop: plant modal states ``[eta', eta]``, then the sensor
-states of every bearing, then the laws' states (law after law), then the amplifier states, each
+states of every bearing, then the laws' states (the laws on bearings law after law, then
+the paired states of the laws on axes), then the amplifier states, each
 state scaled by a power of 2 (diagonal balancing, ``ClosedLoop.scaling``).
 ``A_CL(Omega) = A0 + Omega A1``: everything that does not depend on speed is built once.
 """
@@ -24,7 +26,7 @@ import scipy.linalg as la
 from amb_controller.laws import first_order_lag
 from amb_controller.mimo import law_state_space, place_laws
 from amb_controller.transfer_function import StateSpace
-from amb_model.control_laws import Law, machine_laws
+from amb_model.control_laws import Law, laws_on_axes, machine_laws
 from amb_model.loads import static_force, unbalance_force
 from amb_model.machine import Machine, MachineError, MagneticBearing
 from amb_model.plant import ModalPlant, doubled, modal_plant
@@ -80,7 +82,8 @@ def machine_loops(machine: Machine, anisotropic: bool = False
     on_axes = [law.name for law in laws if law.on_axes]
     if on_axes and not anisotropic:
         raise MachineError(
-            f"laws {on_axes}: laws that differ in x and y (or mix them) need the model of q "
+            f"{', '.join(laws_on_axes(machine))} (laws {on_axes}): laws that differ in x and "
+            "y (or mix them) need the model of q "
             "and conj(q); aa.eigenvalues, campbell, eigen_loci, root_locus, "
             "unbalance_response, static_response, sensitivity, discrete_eigenvalues and the "
             "twin take it; the design views and studies, the loop transfer and the modal "
@@ -118,8 +121,9 @@ def axis_law_matrices(laws: list[LawLoop], n_bearings: int) -> WidelyLinearLaws:
     """The laws on axes as one real system ``r' = R r + S u_r``, ``y_r = P r + Q u_r`` over
     the axis signals (``u_r = [Re v_0, Im v_0, Re v_1, ...]``), written on complex signals.
 
-    The N real states pair into N/2 complex ones, ``rho_k = r_k + j r_(k + N/2)`` (a law
-    per axis of the same order pairs its x state k with its y state k), so
+    The N real states pair into N/2 complex ones, ``rho_k = r_k + j r_(k + N/2)`` (any
+    pairing is a change of variables; with one bearing's x and y laws of the same order it
+    pairs x state k with y state k), so
     ``r = G rho + conj(G rho)`` with ``G = [I; -j I] / 2`` and ``rho = T r``,
     ``T = [I, j I]``. With ``u_r = E v + conj(E v)`` and ``v_c = F y_r`` (``E`` takes real
     and imaginary parts, ``F`` rebuilds ``x + j y``): ``A = T R G``, ``Ac = T R conj(G)``,
@@ -133,10 +137,11 @@ def axis_law_matrices(laws: list[LawLoop], n_bearings: int) -> WidelyLinearLaws:
     if n % 2:
         counts = ", ".join(f"{w.name} {w.law.n_states}" for w in laws)
         raise MachineError(
-            f"controllers: the laws that differ in x and y have {n} states together "
-            f"({counts}); they are modelled on q = x + j y and conj(q) together, which pairs "
-            "their real states, so their number must be even (e.g. the same law structure "
-            "on both axes)")
+            f"laws {[w.name for w in laws]}: the laws that differ in x and y have {n} states "
+            f"together ({counts}); the continuous analyses model them on q = x + j y and "
+            "conj(q) together, which pairs their real states, so their number must be even "
+            "(e.g. the same law structure on both axes); the sampled loop and the twin take "
+            "any number")
     h = n // 2
     eye = np.eye(h)
     T = np.hstack([eye, 1j * eye])
@@ -180,7 +185,8 @@ class ClosedLoop:
     ``F`` is a complex force vector over the full DOF map (static loads as they are,
     unbalance as ``Omega^2 F_r``). ``B_disturbance`` injects an additive signal at each
     bearing's amplifier input and ``C_amp_input`` reads that signal back; with the
-    injection itself, S = 1 + C_amp_input (sI - A)^-1 B_disturbance (sensitivity).
+    injection itself, S = 1 + C_amp_input (sI - A)^-1 B_disturbance (sensitivity; with
+    conj terms, of the real form: ``amb_analysis.sensitivity``).
     """
 
     A0: np.ndarray

@@ -32,7 +32,8 @@ def _major(forward: np.ndarray, backward: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class UnbalanceResponse:
     """Complex amplitudes of ``z = Z+ e^{j Omega t} + Z- e^{-j Omega t}`` against spin
-    speed (``displacement`` is ``Z+``; ``Z-`` is zero unless supports differ in x and y).
+    speed (``displacement`` is ``Z+``; ``Z-`` is zero unless supports, actuators or laws
+    differ in x and y).
 
     ``amplitude`` is the major semi-axis of the orbit, ``|Z+| + |Z-|``: the largest 0-peak
     excursion in any direction (for a circular orbit its radius, the amplitude of x and of
@@ -54,7 +55,7 @@ class UnbalanceResponse:
     backward: np.ndarray = field(default=None, repr=False)
     sensor_backward: np.ndarray = field(default=None, repr=False)
     current_backward: np.ndarray = field(default=None, repr=False)
-    elliptical: bool = field(init=False, repr=False)  # Z- given: supports differ in x and y
+    elliptical: bool = field(init=False, repr=False)  # Z- given: the machine differs in x and y
 
     def __post_init__(self) -> None:
         self_set = object.__setattr__  # frozen: fill the defaults once
@@ -312,13 +313,13 @@ def _response(machine: Machine, loop, speeds: np.ndarray, nodes, forward: np.nda
 
 def _anisotropic_unbalance(machine: Machine, loop, speeds: np.ndarray, nodes, b: np.ndarray,
                            out: np.ndarray, method: str, progress) -> UnbalanceResponse:
-    """Supports that differ in x and y: one solve per speed of the model of
+    """Supports, actuators or laws that differ in x and y: one solve per speed of the model of
     ``[zeta, conj(zeta)]`` forced by ``[b, 0] e^{j Omega t}`` (its conjugate forcing
     ``[0, conj(b)] e^{-j Omega t}`` gives the conjugate answer). ``Z+`` is read from the
     ``zeta`` half, ``Z-`` is the conjugate of what the ``conj(zeta)`` half reads."""
     if method == "modal":
-        raise ValueError("method: 'modal' is not available with supports or actuators that "
-                         "differ in x and y (the "
+        raise ValueError("method: 'modal' is not available with supports, actuators or laws "
+                         "that differ in x and y (the "
                          "response is solved directly at each speed); use 'auto' or 'direct'")
     n = loop.n_states
     eye = np.eye(2 * n)

@@ -114,8 +114,8 @@ def _real_form(A: np.ndarray, A_conj: np.ndarray | None = None) -> np.ndarray:
 
 def sensitivity_axes(machine: Machine) -> tuple[str, ...]:
     """The axes whose sensitivity differs: ``("x",)`` for a machine the same in every
-    direction (y is x turned by 90 degrees), ``("x", "y")`` with supports or actuators
-    that differ in x and y."""
+    direction (y is x turned by 90 degrees), ``("x", "y")`` with supports, actuators or
+    laws that differ in x and y (``amb_model.plant.anisotropic_parts``)."""
     from amb_model.plant import anisotropic_parts
 
     return ("x", "y") if anisotropic_parts(machine) else ("x",)

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 from .machine import ControlLaw, Controller, Machine
 
-__all__ = ["Law", "law_of", "machine_laws"]
+__all__ = ["Law", "law_of", "laws_on_axes", "machine_laws"]
 
 
 def _channel(c: Controller) -> dict:
@@ -145,6 +145,16 @@ def machine_laws(machine: Machine) -> tuple[Law, ...]:
     on_axes += [_mimo(c, index, on_axes=True) for i, c in enumerate(machine.controllers)
                 if i not in paired]
     return tuple(laws + on_axes)
+
+
+def laws_on_axes(machine: Machine) -> list[str]:
+    """Paths in the machine file of the laws that act on axis signals (differ in x and y,
+    or mix them): ``magnetic_bearings[j].controller`` per axis, ``controllers[i]``."""
+    twins = _twins(machine.controllers)
+    paired = set(twins) | set(twins.values())
+    return ([f"magnetic_bearings[{j}].controller" for j, b in enumerate(machine.magnetic_bearings)
+             if b.axis_controllers is not None and b.axis_controllers[0] != b.axis_controllers[1]]
+            + [f"controllers[{i}]" for i in range(len(machine.controllers)) if i not in paired])
 
 
 def law_of(machine: Machine, bearing: str) -> Law:

@@ -133,12 +133,22 @@ def anisotropic_supports(machine: Machine) -> list[str]:
             if complex_split(s.stiffness)[1] != 0 or complex_split(s.damping)[1] != 0]
 
 
-def anisotropic_parts(machine: Machine) -> list[str]:
-    """Paths of everything that differs in x and y: supports, and actuators given per axis
-    with other ki or ks in y than in x."""
+def anisotropic_plant_parts(machine: Machine) -> list[str]:
+    """Paths of the plant's parts that differ in x and y: supports, and actuators given per
+    axis with other ki or ks in y than in x."""
     return anisotropic_supports(machine) + [
         f"magnetic_bearings[{i}].actuator" for i, b in enumerate(machine.magnetic_bearings)
         if not b.actuator_isotropic]
+
+
+def anisotropic_parts(machine: Machine) -> list[str]:
+    """Paths of everything that differs in x and y: the plant's parts
+    (:func:`anisotropic_plant_parts`) and the laws that differ in x and y or mix them
+    (``amb_model.control_laws.laws_on_axes``). Empty: the machine is the same in every
+    direction (the complex-coordinate model holds it)."""
+    from .control_laws import laws_on_axes
+
+    return anisotropic_plant_parts(machine) + laws_on_axes(machine)
 
 
 def modal_plant(machine: Machine, bearings: bool = True, anisotropic: bool = False
@@ -155,7 +165,8 @@ def modal_plant(machine: Machine, bearings: bool = True, anisotropic: bool = Fal
     per_axis = bearings and any(not b.actuator_isotropic for b in machine.magnetic_bearings)
     if (not model.isotropic or per_axis) and not anisotropic:
         raise MachineError(
-            f"{', '.join(anisotropic_parts(machine))}: supports or actuators that differ in x "
+            f"{', '.join(anisotropic_plant_parts(machine))}: supports or actuators that "
+            "differ in x "
             "and y (kxx != kyy, or kxy + kyx != 0, or the same in damping; ki or ks per axis) "
             "need the model of q and conj(q); aa.eigenvalues, campbell, eigen_loci, "
             "root_locus, "
