@@ -206,3 +206,30 @@ def test_a_machine_with_per_axis_laws_loads_back_from_its_dump():
                                                                        "den": [1e-4, 1.0]}}}
     m = Machine.from_dict(d)
     assert Machine.from_dict(m.model_dump(exclude_unset=True)) == m
+
+
+@pytest.mark.parametrize(("amplifier", "path", "expected"), [
+    ({"x": {"gain": 1.0}}, "magnetic_bearings[0].amplifier.y", "required field missing"),
+    ({"x": {"gain": 1.0}, "y": {"gain": -1.0}}, "magnetic_bearings[0].amplifier.y.gain",
+     "must be >= 1e-12"),
+    ({"x": {"gain": 1.0}, "y": {"gain": 1.0}, "z": {"gain": 1.0}},
+     "magnetic_bearings[0].amplifier.z", "unknown key"),
+])
+def test_a_bad_per_axis_amplifier_names_its_path(amplifier, path, expected):
+    d = base()
+    d["magnetic_bearings"][0]["amplifier"] = amplifier
+    assert_refused(d, path, expected)
+
+
+def test_a_bearing_whose_amplifier_differs_in_x_and_y_has_its_laws_on_axes():
+    """Its own law, and a twin pair of controllers driving it, act on its axis signals
+    (the controller node realises a law with the amplifiers of its outputs)."""
+    d = base()
+    d["magnetic_bearings"][0]["amplifier"] = {"x": {"gain": 1.0}, "y": {"gain": 1.2}}
+    laws = machine_laws(Machine.from_dict(d))
+    assert [(w.name, w.on_axes) for w in laws] == [("B", False), ("A.x", True), ("A.y", True)]
+    c = cog_machine()
+    c["magnetic_bearings"][1]["amplifier"] = {"x": {"gain": 1.0}, "y": {"gain": 1.2}}
+    laws = machine_laws(Machine.from_dict(c))
+    assert [(w.name, w.on_axes, w.inputs) for w in laws] == [("cog_x", True, (0, 2)),
+                                                             ("cog_y", True, (1, 3))]

@@ -94,8 +94,8 @@ def real_xy_closed_loop(machine: Machine, speed: float):
     """The closed loop written in real x/y coordinates from the same pieces: every
     bearing's negative stiffness in both directions (ks of each axis), its x current
     driving the x forces with ki of x and its y current the y forces with ki of y, and
-    one real SISO chain (sensor, the axis's own law, amplifier) per axis. Returns ``(A, force_input,
-    displacement_output, model)``: the state matrix, the map from nodal forces
+    one real SISO chain (sensor, the axis's own law and amplifier) per axis. Returns
+    ``(A, force_input, displacement_output, model)``: the state matrix, the map from nodal forces
     ``[f_u, f_v]`` to the state derivative, and the map from the state to the DOFs
     ``[u, v]``."""
     from amb_controller.laws import controller_tf, first_order_lag
@@ -112,10 +112,11 @@ def real_xy_closed_loop(machine: Machine, speed: float):
     for e, b in zip(elements, machine.magnetic_bearings, strict=True):
         for axis in (0, 1):  # each axis with its own law (a per-axis controller)
             c = b.axis_controllers[axis]
+            amp = b.axis_amplifiers[axis]
             loop = (first_order_lag(b.sensor.gain, b.sensor.tau).to_state_space(),
                     controller_tf(c.pid.model_dump() if c.pid else None,
                                   c.tf.model_dump() if c.tf else None).to_state_space(),
-                    first_order_lag(b.amplifier.gain, b.amplifier.tau).to_state_space())
+                    first_order_lag(amp.gain, amp.tau).to_state_space())
             row, col = np.zeros(2 * n), np.zeros(2 * n)
             row[axis * n:(axis + 1) * n] = e.sensor_row(n)
             col[axis * n:(axis + 1) * n] = e.force_per_current(n, e.ki_axes[axis])
@@ -272,8 +273,27 @@ def test_an_analysis_that_cannot_take_anisotropy_yet_says_so_naming_the_supports
     with pytest.raises(MachineError,
                        match=r"^supports\[0\]: supports or actuators that differ in x and y"):
         aa.mode_shapes(m, 0.0)
-    with pytest.raises(MachineError, match=r"the modal convergence study do not yet"):
+    with pytest.raises(MachineError, match=r"the design views and studies do not yet"):
         aa.compliance(m, np.linspace(1.0, 100.0, 5))
+
+
+@pytest.mark.parametrize("closed", [False, True], ids=["mechanical", "closed loop"])
+def test_the_modal_convergence_of_an_anisotropic_machine_compares_real_spectra(closed):
+    """The reference run is the real spectrum of the unreduced machine; in closed loop more
+    modes get closer to it (the free-free mechanical model's near-zero rigid-body roots
+    make its relative change no measure of convergence)."""
+    m = rig_with_a_seal()
+    speed = 3000 * RPM
+    conv = aa.modal_convergence(m, [4, 8, None], speed=speed, closed_loop=closed)
+    full = aa.eigenvalues(m.with_model(n_modes=None), speed, closed_loop=closed)
+    ref = conv.reference
+    assert ref.size > 4 and np.all(np.min(np.abs(full[:, None] - ref[None, :]), axis=0) == 0)
+    # both members of each conjugate pair: the real system's spectrum
+    assert np.min(np.abs(ref[:, None] - ref.conj()[None, :]), axis=1).max() < 1e-6 * abs(ref).max()
+    change = conv.max_relative_change
+    assert change[-1] == 0
+    if closed:  # measured 1.8e-2 with 4 modes, 3.7e-3 with 8
+        assert change[0] > change[1] > 0, change
 
 
 def test_the_complex_split_of_a_support_matrix_is_the_force_it_stands_for():

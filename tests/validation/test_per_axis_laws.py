@@ -360,7 +360,7 @@ def test_the_analyses_that_do_not_take_laws_on_axes_say_so():
                                            r"\['A.x', 'A.y', 'B.x', 'B.y'\]\): laws that differ "
                                            "in x and y"):
         closed_loop(m)  # a caller that does not take A_conj
-    with pytest.raises(MachineError, match="other laws in x and y"):
+    with pytest.raises(MachineError, match="other laws or amplifiers in x and y"):
         aa.critical_speed_map(m, [1e5, 1e6])
 
 
@@ -488,3 +488,106 @@ def test_the_machine_file_of_a_per_axis_law_reads_back():
     m = per_axis_rig(full=False)
     again = Machine.from_dict(copy.deepcopy(m.model_dump(exclude_unset=True)))
     assert again == m and machine_laws(again) == machine_laws(m)
+
+
+# --- amplifiers given per axis ------------------------------------------------------------
+
+AMP_Y = {"gain": 1.3, "tau": 9.0e-5}  # the y amplifier: more gain, a slower lag
+
+
+def per_axis_amplifier_rig(full: bool = True, lag: bool = True, i0_y: float | None = None,
+                           amp_y: dict = AMP_Y) -> Machine:
+    """The rig (its PID on both axes of each bearing) with another amplifier on y; ``lag``
+    False: no amplifier or sensor lag (the current follows the command at once, so the
+    amplifiers' conj terms reach the currents); ``i0_y``: the actuators biased in y too."""
+    rig = Machine.from_yaml(RIG)
+    d = (rig.with_model(guyan=False, n_modes=None) if full else rig).model_dump(
+        exclude_unset=True)
+    for b in d["magnetic_bearings"]:
+        x = dict(b["amplifier"])
+        y = dict(amp_y)
+        if not lag:
+            x["tau"] = y["tau"] = b["sensor"]["tau"] = 0.0
+        b["amplifier"] = {"x": x, "y": y}
+        if i0_y is not None:
+            b["actuator"] = {"x": b["actuator"], "y": {**b["actuator"], "i0": i0_y}}
+    return Machine.from_dict(d)
+
+
+def test_an_amplifier_given_per_axis_with_the_same_numbers_is_the_isotropic_model():
+    same = per_axis_amplifier_rig(full=False, amp_y=Machine.from_yaml(RIG).magnetic_bearings[0]
+                                  .amplifier.model_dump())
+    iso = Machine.from_yaml(RIG)
+    assert not any(law.on_axes for law in machine_laws(same))
+    assert np.array_equal(aa.eigenvalues(same, 900.0), aa.eigenvalues(iso, 900.0))
+
+
+@pytest.mark.parametrize(("lag", "i0_y"), [(True, None), (False, 3.0)],
+                         ids=["lags", "no lag, biased in y"])
+def test_amplifiers_that_differ_in_x_and_y_match_the_real_xy_loop(lag, i0_y):
+    """Spectrum at rest and at speed, the sensitivity of each axis, the unbalance ellipses
+    and (without lags) the currents, forward and backward."""
+    m = per_axis_amplifier_rig(lag=lag, i0_y=i0_y)
+    assert all(law.on_axes for law in machine_laws(m))  # the amplifier makes the law's output
+    for speed in (0.0, 9000 * RPM):
+        assert relative_error(aa.eigenvalues(m, speed),
+                              la.eigvals(real_xy_closed_loop(m, speed)[0])) < 1e-8
+    A = real_xy_closed_loop(m, 900.0)[0]
+    mags = sensitivities_match_the_real_loop(m, A, np.array([5.0, 200.0, 900.0, 1350.0]),
+                                             900.0)
+    assert np.max(np.abs(mags[0] - mags[1])) > 1e-2  # x and y differ
+    w = 1200.0
+    r = aa.unbalance_response(m, [w])
+    A, Bf, Cq, model = real_xy_closed_loop(m, w)
+    F = w**2 * unbalance_force(m, model)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", la.LinAlgWarning)
+        X = la.solve(1j * w * np.eye(A.shape[0]) - A, Bf @ np.concatenate([F, -1j * F]))
+    q = Cq @ X
+    n, t = model.n_dofs, model.translation_dofs
+    zp, zm = (q[:n][t] + 1j * q[n:][t]) / 2, (q[:n][t].conj() + 1j * q[n:][t].conj()) / 2
+    scale = np.abs(zp).max()
+    assert np.abs(r.forward[0] - zp).max() < 1e-8 * scale
+    assert np.abs(r.backward[0] - zm).max() < 1e-8 * scale
+    if not lag:  # the current of an axis is its own amplifier gain times its command
+        reads = np.array([read for read, _ in test_anisotropic_supports.INJECTIONS])
+        kx = np.array([b.axis_amplifiers[0].gain for b in m.magnetic_bearings])
+        ky = np.array([b.axis_amplifiers[1].gain for b in m.magnetic_bearings])
+        ix, iy = kx * (reads[0::2] @ X), ky * (reads[1::2] @ X)
+        ip, im = (ix + 1j * iy) / 2, (ix.conj() + 1j * iy.conj()) / 2
+        assert np.abs(r.current[0] - ip).max() < 1e-8 * np.abs(ip).max()
+        assert np.abs(r.current_backward[0] - im).max() < 1e-8 * np.abs(ip).max()
+        assert np.abs(im).max() > 1e-3 * np.abs(ip).max()
+
+
+def test_the_offline_twin_with_amplifiers_that_differ_follows_the_sampled_loop_matrix():
+    d = per_axis_amplifier_rig(full=False).model_dump(exclude_unset=True)
+    d["gravity"], d["unbalance"] = False, []
+    m = Machine.from_dict(d)
+    dt, steps, offset = 2e-5, 400, 2e-5 - 1e-5j
+    sim = simulate(m, dt, steps, initial_offset=offset)
+    ref = sampled_matrix_positions(m, dt, steps, offset)
+    assert np.max(np.abs(sim.positions - ref)) < 1e-9 * np.max(np.abs(ref))
+    s = aa.eigenvalues(m, 600.0)
+    slow = s[(np.abs(s) < 3e3) & (s.imag > 1.0)]
+    d5 = SampledLoop(m, 5e-6).eigenvalues(600.0)
+    assert max(np.min(np.abs(d5 - w)) / abs(w) for w in slow) < 5e-3
+
+
+def test_an_amplifier_lag_on_one_axis_only_is_refused_by_the_continuous_analyses():
+    m = per_axis_amplifier_rig(full=False, amp_y={"gain": 1.3, "tau": 0.0})
+    with pytest.raises(MachineError, match="bearing A: its amplifier has a lag on one axis "
+                                           "only"):
+        aa.eigenvalues(m, 0.0)
+    loop = SampledLoop(m, 2e-5)  # the twin's loop takes it: its x and y lags stay real
+    z = loop.eigenvalues(0.0)
+    assert z.size == loop.matrix(0.0).shape[0] and np.all(np.isfinite(z))
+
+
+def test_the_modal_convergence_of_per_axis_laws_compares_real_spectra():
+    m = per_axis_rig(full=False)
+    conv = aa.modal_convergence(m, [4, 6, None], speed=600.0)
+    full = aa.eigenvalues(m.with_model(n_modes=None), 600.0)
+    assert np.all(np.min(np.abs(full[:, None] - conv.reference[None, :]), axis=0) == 0)
+    change = conv.max_relative_change
+    assert change[-1] == 0 and change[0] > change[1] > 0, change

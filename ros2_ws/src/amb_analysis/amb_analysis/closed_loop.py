@@ -34,24 +34,45 @@ from amb_model.plant import ModalPlant, doubled, modal_plant
 
 @dataclass(frozen=True)
 class BearingLoop:
-    """The sensor and amplifier of one bearing, realised in controllable canonical form."""
+    """The sensor and amplifier of one bearing, realised in controllable canonical form;
+    ``amplifier_y`` the y axis's amplifier when it differs from x's (``amplifier``)."""
 
     name: str
     sensor: StateSpace
     amplifier: StateSpace
+    amplifier_y: StateSpace | None = None
 
     @classmethod
     def from_machine(cls, bearing: MagneticBearing) -> BearingLoop:
+        ax, ay = (first_order_lag(a.gain, a.tau).to_state_space()
+                  for a in bearing.axis_amplifiers)
+        if not bearing.amplifier_isotropic and ax.n_states != ay.n_states:
+            raise MachineError(
+                f"bearing {bearing.name}: its amplifier has a lag on one axis only (tau 0 on "
+                "the other); the continuous analyses pair the x and y amplifier states, so "
+                "give both axes a tau > 0 or both 0")
         return cls(
             name=bearing.name,
             sensor=first_order_lag(bearing.sensor.gain, bearing.sensor.tau).to_state_space(),
-            amplifier=first_order_lag(bearing.amplifier.gain, bearing.amplifier.tau)
-            .to_state_space(),
-        )
+            amplifier=ax, amplifier_y=None if bearing.amplifier_isotropic else ay)
 
     @property
     def n_states(self) -> int:
         return self.sensor.n_states + self.amplifier.n_states
+
+
+def _amplifiers(loops: list[BearingLoop]) -> tuple[LoopMatrices, LoopMatrices | None]:
+    """The bearings' amplifiers on their complex signals: ``x_a' = A x_a + Ac conj(x_a) + B
+    v + Bc conj(v)``, ``i = C x_a + Cc conj(x_a) + D v + Dc conj(v)``. A bearing's x and y
+    lags pair into one complex state, ``(x + y)/2`` in ``A, B, C, D`` and ``(x - y)/2`` in
+    the conj terms (None: every amplifier the same in x and y)."""
+    same = _block_diag([b.amplifier for b in loops])
+    if all(b.amplifier_y is None for b in loops):
+        return same, None
+    ys = [b.amplifier if b.amplifier_y is None else b.amplifier_y for b in loops]
+    y = _block_diag(ys)
+    return (LoopMatrices(*((getattr(same, k) + getattr(y, k)) / 2 for k in "ABCD")),
+            LoopMatrices(*((getattr(same, k) - getattr(y, k)) / 2 for k in "ABCD")))
 
 
 @dataclass(frozen=True)
@@ -85,9 +106,9 @@ def machine_loops(machine: Machine, anisotropic: bool = False
             f"{', '.join(laws_on_axes(machine))} (laws {on_axes}): laws that differ in x and "
             "y (or mix them) need the model of q "
             "and conj(q); aa.eigenvalues, campbell, eigen_loci, root_locus, "
-            "unbalance_response, static_response, sensitivity, discrete_eigenvalues and the "
-            "twin take it; the design views and studies, the loop transfer and the modal "
-            "convergence study do not yet")
+            "unbalance_response, static_response, sensitivity, discrete_eigenvalues, the "
+            "modal convergence study and the twin take it; the design views and studies and "
+            "the loop transfer do not yet")
     return ([BearingLoop.from_machine(b) for b in machine.magnetic_bearings],
             [LawLoop.from_law(law) for law in laws])
 
@@ -255,7 +276,7 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], laws: list[LawLoop],
     ctl = _law_matrices([w for w in laws if not w.on_axes], nb)
     axial = [w for w in laws if w.on_axes]
     wl = axis_law_matrices(axial, nb) if axial else None
-    amp = _block_diag([b.amplifier for b in loops])
+    amp, amp_c = _amplifiers(loops)  # amp_c: amplifiers that differ in x and y
     nw = wl.A.shape[0] if wl is not None else 0
     ns, nc, na = sen.A.shape[0], ctl.A.shape[0] + nw, amp.A.shape[0]
     n = np_ + ns + nc + na
@@ -282,6 +303,11 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], laws: list[LawLoop],
         i_conj = amp.D @ vc_conj
     i_c = amp.D @ vc
     i_c[:, ia] += amp.C
+    if amp_c is not None:  # i gains Dc conj(v_c) + Cc conj(x_a)
+        i_conj = amp_c.D @ vc.conj() if i_conj is None else i_conj + amp_c.D @ vc.conj()
+        i_conj[:, ia] += amp_c.C
+        if vc_conj is not None:
+            i_c += amp_c.D @ vc_conj.conj()
 
     A0 = np.zeros((n, n), dtype=complex)
     A0[ip, ip] = plant.A0
@@ -300,7 +326,7 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], laws: list[LawLoop],
     # the conj(zeta) terms: the plant's (supports, actuators that differ in x and y), the
     # laws on axes'
     A_conj = None
-    if plant.A_conj is not None or wl is not None:
+    if plant.A_conj is not None or wl is not None or amp_c is not None:
         A_conj = np.zeros((n, n), dtype=complex)
         if plant.A_conj is not None:
             A_conj[ip, ip] = plant.A_conj
@@ -308,13 +334,20 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], laws: list[LawLoop],
             A_conj[ip] += plant.B_current_conj @ i_c.conj()
             if i_conj is not None:
                 A0[ip] += plant.B_current_conj @ i_conj.conj()
-        if wl is not None:
+        if i_conj is not None:
             A_conj[ip] += Bi @ i_conj
+        if wl is not None:
             A_conj[iw] += wl.Bc @ vt.conj()
             A_conj[iw, iw] += wl.Ac
             A_conj[ia] += amp.B @ vc_conj
+        if amp_c is not None:  # x_a' gains Ac conj(x_a) + Bc conj(v_c)
+            A_conj[ia] += amp_c.B @ vc.conj()
+            A_conj[ia, ia] += amp_c.A
+            if vc_conj is not None:
+                A0[ia] += amp_c.B @ vc_conj.conj()
 
-    # Injection d at the amplifier input: enters the amplifier states and i_c.
+    # Injection d at the amplifier input: enters the amplifier states and i_c (and, through
+    # amplifiers that differ in x and y, conj(d) too).
     Bd = np.zeros((n, nb), dtype=complex)
     Bd[ia] = amp.B
     Bd[ip] += Bi @ amp.D
@@ -333,9 +366,15 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], laws: list[LawLoop],
     d = scaling
     left, right = 1.0 / d[:, None], d[None, :]
     Bd_conj = None
-    if plant.B_current_conj is not None:
+    if plant.B_current_conj is not None or amp_c is not None:
         Bd_conj = np.zeros((n, nb), dtype=complex)
-        Bd_conj[ip] = plant.B_current_conj @ amp.D
+        if plant.B_current_conj is not None:
+            Bd_conj[ip] = plant.B_current_conj @ amp.D
+        if amp_c is not None:  # i gains Dc conj(d), x_a' gains Bc conj(d)
+            Bd_conj[ia] = amp_c.B
+            Bd_conj[ip] += Bi @ amp_c.D
+            if plant.B_current_conj is not None:
+                Bd[ip] += plant.B_current_conj @ amp_c.D.conj()
         Bd_conj = Bd_conj * left
     if A_conj is not None:
         A_conj = A_conj * left * right

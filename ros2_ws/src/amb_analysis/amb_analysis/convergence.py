@@ -39,13 +39,16 @@ def modal_convergence(machine: Machine, n_modes, speed: float = 0.0,
                       max_frequency: float | None = None, closed_loop: bool = True
                       ) -> ModalConvergence:
     """Eigenvalues at ``speed`` for each retained-mode count in ``n_modes`` (ascending; the
-    last run, e.g. ``None`` = all modes, is the reference). Modes of interest: reference
+    last run, e.g. ``None`` = all modes, is the reference); of the real system when the
+    machine differs in x and y. Modes of interest: reference
     eigenvalues with |Im s| < ``max_frequency`` [rad/s] (default: the lowest run's band)."""
     runs, resolved = [], []
     for n in n_modes:
         m = machine.with_model(n_modes=n)
-        system = build_closed_loop(m) if closed_loop else modal_plant(m, bearings=False)
-        runs.append(la.eigvals(system.A(speed)))
+        # a machine that differs in x and y: the real spectrum (the model of q and conj(q))
+        system = (build_closed_loop(m, anisotropic=True) if closed_loop
+                  else modal_plant(m, bearings=False, anisotropic=True))
+        runs.append(la.eigvals(system.real_A(speed)))
         resolved.append(system.plant.n_modes if closed_loop else system.n_modes)
     ref_all = runs[-1]
     if max_frequency is None:

@@ -39,9 +39,9 @@ def bearing_stiffness(bearing: MagneticBearing, s) -> np.ndarray:
     if axes is None:
         raise MachineError(f"critical speed map: bearing {bearing.name} is driven by an entry "
                            "of controllers, which has no stiffness of its own bearing alone")
-    if axes[0] != axes[1]:
-        raise MachineError(f"critical speed map: bearing {bearing.name} has other laws in x "
-                           "and y; the map takes one stiffness per bearing")
+    if axes[0] != axes[1] or not bearing.amplifier_isotropic:
+        raise MachineError(f"critical speed map: bearing {bearing.name} has other laws or "
+                           "amplifiers in x and y; the map takes one stiffness per bearing")
     ctrl = axes[0]
     law = controller_tf(ctrl.pid.model_dump() if ctrl.pid else None,
                         ctrl.tf.model_dump() if ctrl.tf else None)

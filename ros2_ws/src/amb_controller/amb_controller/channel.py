@@ -38,16 +38,39 @@ def watchdog_expired(last_sample_time: float | None, now: float, timeout: float)
     return last_sample_time is None or now - last_sample_time > timeout
 
 
+def _per_axis(v) -> list:
+    """A setting given once or as ``[x, y]``, as ``[x, y]``."""
+    return list(v) if isinstance(v, (list, tuple)) and len(v) == 2 else [v, v]
+
+
 def bearing_settings_error(s: dict) -> str | None:
-    """Reason a bearing's settings cannot be used, or None."""
-    for key in ("amp_gain", "sensor_gain"):
-        v = s.get(key)
+    """Reason a bearing's settings cannot be used, or None (``amp_gain`` and ``amp_tau``
+    may be given per axis as ``[x, y]``)."""
+    name = s.get("name", "?")
+    v = s.get("sensor_gain")
+    if not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
+        return f"{name}.sensor_gain: must be finite and > 0, got {v!r}"
+    for v in _per_axis(s.get("amp_gain")):
         if not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
-            return f"{s.get('name', '?')}.{key}: must be finite and > 0, got {v!r}"
-    tau = s.get("amp_tau", 0.0)
-    if not isinstance(tau, (int, float)) or not (math.isfinite(tau) and tau >= 0):
-        return f"{s.get('name', '?')}.amp_tau: must be finite and >= 0 [s], got {tau!r}"
+            return f"{name}.amp_gain: must be finite and > 0, got {s.get('amp_gain')!r}"
+    for tau in _per_axis(s.get("amp_tau", 0.0)):
+        if not isinstance(tau, (int, float)) or not (math.isfinite(tau) and tau >= 0):
+            return f"{name}.amp_tau: must be finite and >= 0 [s], got {s.get('amp_tau')!r}"
     return None
+
+
+def amplifier_of(s: dict, axis: int | None) -> tuple[float, float]:
+    """(gain [A/V], tau [s]) of a bearing's amplifier on ``axis`` (0 x, 1 y); None: the
+    bearing's one amplifier (ValueError if it differs in x and y: a law on the bearing's
+    complex signal cannot hold it)."""
+    gains, taus = _per_axis(s["amp_gain"]), _per_axis(s.get("amp_tau", 0.0))
+    if axis is None:
+        if gains[0] != gains[1] or taus[0] != taus[1]:
+            raise ValueError(f"amplifier: bearing {s.get('name', '?')}'s amplifier differs in "
+                             "x and y; a law on the bearing's complex signal cannot drive it "
+                             "(give the law on its axes)")
+        axis = 0
+    return float(gains[axis]), float(taus[axis])
 
 
 def own_laws(bearings: list[dict]) -> list[dict]:
@@ -105,10 +128,10 @@ def _discrete(laws: list[dict], bearings: list[dict], dt: float, method: str,
     discretised at ``dt`` [s]."""
     out = []
     for law in laws:
-        outs = [bearings[j // 2 if axes else j] for j in law["outputs"]]
         try:
-            out.append(discrete_law(
-                law, [(s["amp_gain"], s.get("amp_tau", 0.0)) for s in outs], dt, method))
+            amps = [amplifier_of(bearings[j // 2], j % 2) if axes
+                    else amplifier_of(bearings[j], None) for j in law["outputs"]]
+            out.append(discrete_law(law, amps, dt, method))
         except ValueError as exc:
             raise ValueError(f"{law.get('name', '?')}.{exc}") from exc
     return out

@@ -14,7 +14,9 @@ A law maps the sensor voltages of its inputs [V] to the amplifier commands of it
   indices ``2 j + a`` (bearing ``j``, ``a`` 0 for x, 1 for y) in the signal order ``A.x,
   A.y, B.x, ...``. A per-axis ``controller`` whose axes differ gives one such law per axis
   (named ``A.x``, ``A.y``); an entry of ``controllers`` without an equal twin, or one that
-  mixes x and y axes, is one such law.
+  mixes x and y axes, is one such law. So is any law that drives a bearing whose
+  amplifier differs in x and y (the controller node realises each law with the
+  amplifiers of its outputs).
 
 Either kind holds ``channels`` (each ``{"pid": ..., "tf": ...}``) between an
 ``input_matrix`` (channels x inputs) and an ``output_matrix`` (outputs x channels), or a
@@ -100,9 +102,12 @@ def _mimo(law: ControlLaw, index: dict[str, int], on_axes: bool) -> Law:
                output_matrix=tuple(map(tuple, law.output_matrix)), on_axes=on_axes)
 
 
-def _twins(controllers: list[ControlLaw]) -> dict[int, int]:
+def _twins(controllers: list[ControlLaw], per_axis_amplifiers: set[str] = frozenset()
+           ) -> dict[int, int]:
     """x law index -> y law index of every entry of ``controllers`` on x axes only whose
-    twin on the y axes of the same bearings, in the same order, has the same numbers."""
+    twin on the y axes of the same bearings, in the same order, has the same numbers, and
+    drives no bearing of ``per_axis_amplifiers`` (names: an amplifier that differs in x and
+    y makes the law's output differ)."""
     def numbers(law: ControlLaw) -> dict:
         return law.model_dump(exclude={"name", "inputs", "outputs"})
 
@@ -118,9 +123,21 @@ def _twins(controllers: list[ControlLaw]) -> dict[int, int]:
     for i, law in enumerate(controllers):
         key = bearings(law, "x")
         j = ys.get(key) if key is not None else None
-        if j is not None and numbers(controllers[j]) == numbers(law):
+        if (j is not None and numbers(controllers[j]) == numbers(law)
+                and not {a.split(".")[0] for a in law.outputs} & per_axis_amplifiers):
             out[i] = j
     return out
+
+
+def _per_axis_amplifiers(machine: Machine) -> set[str]:
+    return {b.name for b in machine.magnetic_bearings if not b.amplifier_isotropic}
+
+
+def _own_on_axes(b) -> bool:
+    """The bearing's own law acts on its axis signals: it differs in x and y, or the
+    bearing's amplifier does."""
+    x, y = b.axis_controllers
+    return x != y or not b.amplifier_isotropic
 
 
 def machine_laws(machine: Machine) -> tuple[Law, ...]:
@@ -133,13 +150,13 @@ def machine_laws(machine: Machine) -> tuple[Law, ...]:
         axes = b.axis_controllers
         if axes is None:
             continue
-        if axes[0] == axes[1]:
+        if not _own_on_axes(b):
             laws.append(_own(b.name, j, axes[0], on_axes=False))
         else:
             on_axes += [_own(f"{b.name}.{a}", 2 * j + k, c, on_axes=True)
                         for k, (a, c) in enumerate(zip("xy", axes, strict=True))]
     index = {b.name: j for j, b in enumerate(machine.magnetic_bearings)}
-    twins = _twins(machine.controllers)
+    twins = _twins(machine.controllers, _per_axis_amplifiers(machine))
     paired = set(twins) | set(twins.values())
     laws += [_mimo(machine.controllers[i], index, on_axes=False) for i in sorted(twins)]
     on_axes += [_mimo(c, index, on_axes=True) for i, c in enumerate(machine.controllers)
@@ -150,10 +167,10 @@ def machine_laws(machine: Machine) -> tuple[Law, ...]:
 def laws_on_axes(machine: Machine) -> list[str]:
     """Paths in the machine file of the laws that act on axis signals (differ in x and y,
     or mix them): ``magnetic_bearings[j].controller`` per axis, ``controllers[i]``."""
-    twins = _twins(machine.controllers)
+    twins = _twins(machine.controllers, _per_axis_amplifiers(machine))
     paired = set(twins) | set(twins.values())
     return ([f"magnetic_bearings[{j}].controller" for j, b in enumerate(machine.magnetic_bearings)
-             if b.axis_controllers is not None and b.axis_controllers[0] != b.axis_controllers[1]]
+             if b.axis_controllers is not None and _own_on_axes(b)]
             + [f"controllers[{i}]" for i in range(len(machine.controllers)) if i not in paired])
 
 

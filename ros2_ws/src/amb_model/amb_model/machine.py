@@ -374,6 +374,19 @@ class Lag(_Section):
         return self
 
 
+class LagAxes(_Section):
+    """An amplifier given per axis, ``{x: {gain, tau}, y: {gain, tau}}``."""
+
+    x: Lag
+    y: Lag
+
+
+# one amplifier for both axes, or one per axis
+LagField = Annotated[Union[Annotated[Lag, Tag("~one")],  # noqa: UP007
+                           Annotated[LagAxes, Tag("~axes")]],
+                     Discriminator(lambda v: _per_axis_form(v, LagAxes))]
+
+
 class PID(_Section):
     kc: float = Field(ge=GAIN[0], le=GAIN[1])
     ti: float | None = Field(default=None, ge=1e-9, le=1e4)  # s, None = no integral
@@ -537,7 +550,7 @@ class MagneticBearing(_Section):
     stator_sensor_node: StrictInt | None = Field(default=None, ge=0)
     actuator: ActuatorField
     sensor: Lag  # V/m, s
-    amplifier: Lag  # A/V, s
+    amplifier: LagField  # A/V, s; or {x: ..., y: ...}
     # None: entries of `controllers` drive it; {x: ..., y: ...}: a law per axis
     controller: ControllerField | None = None
     clearance: float | None = Field(default=None, ge=CLEARANCE[0],
@@ -578,6 +591,19 @@ class MagneticBearing(_Section):
         """The same ki and ks in x and y (the complex-coordinate model holds it)."""
         (kx, sx), (ky, sy) = self.axis_coefficients
         return kx == ky and sx == sy
+
+    @property
+    def axis_amplifiers(self) -> tuple[Lag, Lag]:
+        """The amplifier of the x axis and of the y axis (the same one unless given per
+        axis)."""
+        a = self.amplifier
+        return (a.x, a.y) if isinstance(a, LagAxes) else (a, a)
+
+    @property
+    def amplifier_isotropic(self) -> bool:
+        """The same amplifier gain and lag in x and y."""
+        x, y = self.axis_amplifiers
+        return x == y
 
     @property
     def axis_controllers(self) -> tuple[Controller, Controller] | None:

@@ -170,9 +170,9 @@ def modal_plant(machine: Machine, bearings: bool = True, anisotropic: bool = Fal
             "and y (kxx != kyy, or kxy + kyx != 0, or the same in damping; ki or ks per axis) "
             "need the model of q and conj(q); aa.eigenvalues, campbell, eigen_loci, "
             "root_locus, "
-            "unbalance_response, static_response, sensitivity, discrete_eigenvalues and "
-            "the twin take it; the design views and studies and the modal convergence "
-            "study do not yet "
+            "unbalance_response, static_response, sensitivity, discrete_eigenvalues, the "
+            "modal convergence study and the twin take it; the design views and studies "
+            "do not yet "
             "(docs/machine_file.md, \"Anisotropic supports\")")
     red = reduce(model, machine.model.guyan, machine.model.n_modes)
     Psi = red.Psi

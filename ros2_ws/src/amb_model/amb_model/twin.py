@@ -455,10 +455,15 @@ class Twin:
 
 
 def controller_settings(machine: Machine) -> list[dict]:
-    """Each bearing's amplifier, sensor gain and current limit as plain dicts, the shape
+    """Each bearing's amplifier (``[x, y]`` values when given per axis and different),
+    sensor gain and current limit as plain dicts, the shape
     :class:`amb_controller.channel.ControllerBank` takes (the controller core never reads
     the machine file itself); the laws are :func:`controller_laws`."""
-    return [{"name": b.name, "amp_gain": b.amplifier.gain, "amp_tau": b.amplifier.tau,
+    def amp(b, key: str):  # one value, or [x, y] for an amplifier given per axis
+        x, y = (getattr(a, key) for a in b.axis_amplifiers)
+        return x if b.amplifier_isotropic else [x, y]
+
+    return [{"name": b.name, "amp_gain": amp(b, "gain"), "amp_tau": amp(b, "tau"),
              "sensor_gain": b.sensor.gain, "max_current": list(b.axis_max_current)}
             for b in machine.magnetic_bearings]
 
