@@ -173,9 +173,9 @@ def test_unbalance_orbit_at_constant_speed_matches_the_unbalance_response(tmp_pa
 
 def per_axis_machine_file(tmp_path) -> tuple[str, Machine]:
     """The rig, gravity-biased in y (another bias current there), bearing A with another
-    PID and another amplifier gain on its y axis, and bearing B under one law over both of
-    its axes with a small cross term between them: laws that differ in x and y and mix them
-    (laws on axis signals)."""
+    PID and another amplifier gain on its y axis, and bearing B, with another sensor gain
+    on y, under one law over both of its axes with a small cross term between them: laws,
+    amplifiers and sensors that differ in x and y, and a law that mixes them."""
     import yaml
 
     d = Machine.from_yaml(rh.MACHINE).model_dump(exclude_unset=True)
@@ -186,6 +186,7 @@ def per_axis_machine_file(tmp_path) -> tuple[str, Machine]:
     a["controller"] = {"x": {"pid": pid}, "y": {"pid": {**pid, "kc": 2.2}}}
     a["amplifier"] = {"x": a["amplifier"], "y": {**a["amplifier"], "gain": 1.2}}
     b.pop("controller")
+    b["sensor"] = {"x": b["sensor"], "y": {**b["sensor"], "gain": 1.2 * b["sensor"]["gain"]}}
     d["controllers"] = [{"name": "B_both", "inputs": ["B.x", "B.y"], "outputs": ["B.x", "B.y"],
                          "input_matrix": [[1.0, 0.0], [0.0, 1.0]],
                          "channels": [{"pid": pid}, {"pid": pid}],

@@ -208,17 +208,17 @@ def test_a_machine_with_per_axis_laws_loads_back_from_its_dump():
     assert Machine.from_dict(m.model_dump(exclude_unset=True)) == m
 
 
-@pytest.mark.parametrize(("amplifier", "path", "expected"), [
-    ({"x": {"gain": 1.0}}, "magnetic_bearings[0].amplifier.y", "required field missing"),
-    ({"x": {"gain": 1.0}, "y": {"gain": -1.0}}, "magnetic_bearings[0].amplifier.y.gain",
-     "must be >= 1e-12"),
-    ({"x": {"gain": 1.0}, "y": {"gain": 1.0}, "z": {"gain": 1.0}},
-     "magnetic_bearings[0].amplifier.z", "unknown key"),
+@pytest.mark.parametrize("part", ["amplifier", "sensor"])
+@pytest.mark.parametrize(("value", "where", "expected"), [
+    ({"x": {"gain": 1.0}}, "y", "required field missing"),
+    ({"x": {"gain": 1.0}, "y": {"gain": -1.0}}, "y.gain", "must be >= 1e-12"),
+    ({"x": {"gain": 1.0}, "y": {"gain": 1.0, "tau": -1e-5}}, "y.tau", "must be >= 0"),
+    ({"x": {"gain": 1.0}, "y": {"gain": 1.0}, "z": {"gain": 1.0}}, "z", "unknown key"),
 ])
-def test_a_bad_per_axis_amplifier_names_its_path(amplifier, path, expected):
+def test_a_bad_per_axis_sensor_or_amplifier_names_its_path(part, value, where, expected):
     d = base()
-    d["magnetic_bearings"][0]["amplifier"] = amplifier
-    assert_refused(d, path, expected)
+    d["magnetic_bearings"][0][part] = value
+    assert_refused(d, f"magnetic_bearings[0].{part}.{where}", expected)
 
 
 def test_a_bearing_whose_amplifier_differs_in_x_and_y_has_its_laws_on_axes():

@@ -125,12 +125,13 @@ def sampled_matrix_positions(m: Machine, dt: float, steps: int, offset: complex,
     x0 = np.zeros(n, dtype=complex)
     x0[:plant.x.size] = rigid_offset_state(plant, offset)
     z = np.concatenate([x0, x0.conj(), np.zeros(nr)]) if doubled else x0
-    gain = np.array([b.sensor.gain for b in m.magnetic_bearings])
-    Cv = loop.sensed.C_voltage / gain[:, None]  # what the twin reports: metres at the sensor
+    gain = np.array([[a.gain for a in b.axis_sensors] for b in m.magnetic_bearings])
+    Cv, Cvc = loop.sensed.C_voltage, loop.sensed.C_voltage_conj
     ref = []
-    for _ in range(steps + 1):
-        v = Cv @ z[:Cv.shape[1]]
-        ref.append(np.column_stack([v.real, v.imag]).ravel())
+    for _ in range(steps + 1):  # what the twin reports: metres at the sensor, per axis
+        x = z[:Cv.shape[1]]
+        v = Cv @ x + (0 if Cvc is None else Cvc @ x.conj())
+        ref.append((np.column_stack([v.real, v.imag]) / gain).ravel())
         z = T @ z
     return np.array(ref)
 

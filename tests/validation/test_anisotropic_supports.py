@@ -94,7 +94,7 @@ def real_xy_closed_loop(machine: Machine, speed: float):
     """The closed loop written in real x/y coordinates from the same pieces: every
     bearing's negative stiffness in both directions (ks of each axis), its x current
     driving the x forces with ki of x and its y current the y forces with ki of y, and
-    one real SISO chain (sensor, the axis's own law and amplifier) per axis. Returns
+    one real SISO chain (the axis's own sensor, law and amplifier) per axis. Returns
     ``(A, force_input, displacement_output, model)``: the state matrix, the map from nodal forces
     ``[f_u, f_v]`` to the state derivative, and the map from the state to the DOFs
     ``[u, v]``."""
@@ -112,8 +112,8 @@ def real_xy_closed_loop(machine: Machine, speed: float):
     for e, b in zip(elements, machine.magnetic_bearings, strict=True):
         for axis in (0, 1):  # each axis with its own law (a per-axis controller)
             c = b.axis_controllers[axis]
-            amp = b.axis_amplifiers[axis]
-            loop = (first_order_lag(b.sensor.gain, b.sensor.tau).to_state_space(),
+            amp, sen = b.axis_amplifiers[axis], b.axis_sensors[axis]
+            loop = (first_order_lag(sen.gain, sen.tau).to_state_space(),
                     controller_tf(c.pid.model_dump() if c.pid else None,
                                   c.tf.model_dump() if c.tf else None).to_state_space(),
                     first_order_lag(amp.gain, amp.tau).to_state_space())

@@ -360,7 +360,7 @@ def test_the_analyses_that_do_not_take_laws_on_axes_say_so():
                                            r"\['A.x', 'A.y', 'B.x', 'B.y'\]\): laws that differ "
                                            "in x and y"):
         closed_loop(m)  # a caller that does not take A_conj
-    with pytest.raises(MachineError, match="other laws or amplifiers in x and y"):
+    with pytest.raises(MachineError, match="other laws, sensors or amplifiers in x and y"):
         aa.critical_speed_map(m, [1e5, 1e6])
 
 
@@ -591,3 +591,96 @@ def test_the_modal_convergence_of_per_axis_laws_compares_real_spectra():
     assert np.all(np.min(np.abs(full[:, None] - conv.reference[None, :]), axis=0) == 0)
     change = conv.max_relative_change
     assert change[-1] == 0 and change[0] > change[1] > 0, change
+
+
+# --- sensors given per axis ---------------------------------------------------------------
+
+SENSOR_Y = {"gain": 1.2e4, "tau": 3.0e-5}  # the y sensor: more gain, a slower lag
+
+
+def per_axis_sensor_rig(full: bool = True, i0_y: float | None = None, seal: bool = False,
+                        sensor_y: dict = SENSOR_Y) -> Machine:
+    """The rig (its PID on both axes) with another sensor on y at both bearings."""
+    rig = Machine.from_yaml(RIG)
+    d = (rig.with_model(guyan=False, n_modes=None) if full else rig).model_dump(
+        exclude_unset=True)
+    for b in d["magnetic_bearings"]:
+        b["sensor"] = {"x": b["sensor"], "y": dict(sensor_y)}
+        if i0_y is not None:
+            b["actuator"] = {"x": b["actuator"], "y": {**b["actuator"], "i0": i0_y}}
+    if seal:
+        d["supports"] = [SEAL]
+    return Machine.from_dict(d)
+
+
+def test_a_sensor_given_per_axis_with_the_same_numbers_is_the_isotropic_model_bit_for_bit():
+    iso = Machine.from_yaml(RIG)
+    same = per_axis_sensor_rig(full=False, sensor_y=iso.magnetic_bearings[0].sensor.model_dump())
+    assert np.array_equal(aa.eigenvalues(same, 900.0), aa.eigenvalues(iso, 900.0))
+    runs = [simulate(m, 2e-5, 200, initial_offset=5e-5 - 3e-5j) for m in (same, iso)]
+    assert np.array_equal(runs[0].positions, runs[1].positions)
+
+
+@pytest.mark.parametrize("seal", [False, True], ids=["isotropic plant", "biased, seal"])
+def test_sensors_that_differ_in_x_and_y_match_the_real_xy_loop(seal):
+    m = per_axis_sensor_rig(i0_y=3.0 if seal else None, seal=seal)
+    for speed in (0.0, 9000 * RPM):
+        assert relative_error(aa.eigenvalues(m, speed),
+                              la.eigvals(real_xy_closed_loop(m, speed)[0])) < 1e-8
+    A = real_xy_closed_loop(m, 900.0)[0]
+    mags = sensitivities_match_the_real_loop(m, A, np.array([5.0, 200.0, 900.0, 1350.0]),
+                                             900.0)
+    assert np.max(np.abs(mags[0] - mags[1])) > 1e-2  # x and y differ
+    w = 1200.0
+    r = aa.unbalance_response(m, [w])
+    A, Bf, Cq, model = real_xy_closed_loop(m, w)
+    F = w**2 * unbalance_force(m, model)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", la.LinAlgWarning)
+        X = la.solve(1j * w * np.eye(A.shape[0]) - A, Bf @ np.concatenate([F, -1j * F]))
+    q = Cq @ X
+    n, t = model.n_dofs, model.translation_dofs
+    zp, zm = (q[:n][t] + 1j * q[n:][t]) / 2, (q[:n][t].conj() + 1j * q[n:][t].conj()) / 2
+    scale = np.abs(zp).max()
+    assert np.abs(r.forward[0] - zp).max() < 1e-8 * scale
+    assert np.abs(r.backward[0] - zm).max() < 1e-8 * scale
+
+
+def test_the_twin_reads_each_axis_through_its_own_sensor():
+    """Released rigidly off centre at rest, the sensor lags settled: each axis reads the
+    offset, whatever its sensor's gain; the model holds the y sensor's slower lag."""
+    from amb_model.twin import Twin
+
+    m = per_axis_sensor_rig(full=False)
+    offset = 4e-5 - 3e-5j
+    y = Twin(m, 2e-5, initial_offset=offset).measure()
+    assert y == pytest.approx([offset.real, offset.imag] * 2, rel=1e-12)
+
+
+@pytest.mark.parametrize("delay", [0, 1])
+@pytest.mark.parametrize("case", ["sensors", "sensors, laws, biased, seal"])
+def test_the_offline_twin_with_sensors_that_differ_follows_the_sampled_loop_matrix(case, delay):
+    d = per_axis_sensor_rig(full=False, i0_y=3.0 if "seal" in case else None,
+                            seal="seal" in case).model_dump(exclude_unset=True)
+    if "laws" in case:
+        d["magnetic_bearings"][0]["controller"] = {"x": {"pid": PID}, "y": {"pid": PID_Y}}
+    d["gravity"], d["unbalance"] = False, []
+    m = Machine.from_dict(d)
+    dt, steps, offset = 2e-5, 400, 2e-5 - 1e-5j
+    sim = simulate(m, dt, steps, initial_offset=offset, input_delay_steps=delay)
+    ref = sampled_matrix_positions(m, dt, steps, offset, delay_steps=delay)
+    assert np.max(np.abs(sim.positions - ref)) < 1e-9 * np.max(np.abs(ref))
+    assert np.abs(ref[-1]).max() < 0.5 * np.abs(ref[0]).max()  # it levitates
+    if delay == 0:  # the continuous loop has no delay: the sampled loop tends to it
+        s = aa.eigenvalues(m, 600.0)
+        slow = s[(np.abs(s) < 3e3) & (s.imag > 1.0)]
+        d5 = SampledLoop(m, 5e-6).eigenvalues(600.0)
+        assert max(np.min(np.abs(d5 - w)) / abs(w) for w in slow) < 5e-3
+
+
+def test_a_sensor_lag_on_one_axis_only_is_refused():
+    m = per_axis_sensor_rig(full=False, sensor_y={"gain": 1.2e4, "tau": 0.0})
+    with pytest.raises(MachineError, match="bearing A: its sensor has a lag on one axis only"):
+        aa.eigenvalues(m, 0.0)
+    with pytest.raises(MachineError, match="bearing A: its sensor has a lag on one axis only"):
+        simulate(m, 2e-5, 10)

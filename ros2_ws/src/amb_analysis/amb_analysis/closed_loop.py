@@ -35,42 +35,45 @@ from amb_model.plant import ModalPlant, doubled, modal_plant
 @dataclass(frozen=True)
 class BearingLoop:
     """The sensor and amplifier of one bearing, realised in controllable canonical form;
-    ``amplifier_y`` the y axis's amplifier when it differs from x's (``amplifier``)."""
+    ``sensor_y``/``amplifier_y`` the y axis's when it differs from x's."""
 
     name: str
     sensor: StateSpace
     amplifier: StateSpace
+    sensor_y: StateSpace | None = None
     amplifier_y: StateSpace | None = None
 
     @classmethod
     def from_machine(cls, bearing: MagneticBearing) -> BearingLoop:
-        ax, ay = (first_order_lag(a.gain, a.tau).to_state_space()
-                  for a in bearing.axis_amplifiers)
-        if not bearing.amplifier_isotropic and ax.n_states != ay.n_states:
-            raise MachineError(
-                f"bearing {bearing.name}: its amplifier has a lag on one axis only (tau 0 on "
-                "the other); the continuous analyses pair the x and y amplifier states, so "
-                "give both axes a tau > 0 or both 0")
-        return cls(
-            name=bearing.name,
-            sensor=first_order_lag(bearing.sensor.gain, bearing.sensor.tau).to_state_space(),
-            amplifier=ax, amplifier_y=None if bearing.amplifier_isotropic else ay)
+        def blocks(what: str, axes, isotropic: bool) -> tuple[StateSpace, StateSpace | None]:
+            bx, by = (first_order_lag(a.gain, a.tau).to_state_space() for a in axes)
+            if not isotropic and bx.n_states != by.n_states:
+                raise MachineError(
+                    f"bearing {bearing.name}: its {what} has a lag on one axis only (tau 0 on "
+                    f"the other); the continuous analyses pair the x and y {what} states, so "
+                    "give both axes a tau > 0 or both 0")
+            return bx, None if isotropic else by
+
+        sx, sy = blocks("sensor", bearing.axis_sensors, bearing.sensor_isotropic)
+        ax, ay = blocks("amplifier", bearing.axis_amplifiers, bearing.amplifier_isotropic)
+        return cls(name=bearing.name, sensor=sx, amplifier=ax, sensor_y=sy, amplifier_y=ay)
 
     @property
     def n_states(self) -> int:
         return self.sensor.n_states + self.amplifier.n_states
 
 
-def _amplifiers(loops: list[BearingLoop]) -> tuple[LoopMatrices, LoopMatrices | None]:
-    """The bearings' amplifiers on their complex signals: ``x_a' = A x_a + Ac conj(x_a) + B
-    v + Bc conj(v)``, ``i = C x_a + Cc conj(x_a) + D v + Dc conj(v)``. A bearing's x and y
-    lags pair into one complex state, ``(x + y)/2`` in ``A, B, C, D`` and ``(x - y)/2`` in
-    the conj terms (None: every amplifier the same in x and y)."""
-    same = _block_diag([b.amplifier for b in loops])
-    if all(b.amplifier_y is None for b in loops):
+def _pairs(loops: list[BearingLoop], what: str) -> tuple[LoopMatrices, LoopMatrices | None]:
+    """The bearings' sensors or amplifiers (``what``) on their complex signals:
+    ``x' = A x + Ac conj(x) + B u + Bc conj(u)``, ``y = C x + Cc conj(x) + D u + Dc
+    conj(u)``. A bearing's x and y lags pair into one complex state, ``(x + y)/2`` in
+    ``A, B, C, D`` and ``(x - y)/2`` in the conj terms (None: all the same in x and y)."""
+    same = _block_diag([getattr(b, what) for b in loops])
+    ys = [getattr(b, what + "_y") for b in loops]
+    if all(y is None for y in ys):
         return same, None
-    ys = [b.amplifier if b.amplifier_y is None else b.amplifier_y for b in loops]
-    y = _block_diag(ys)
+    y = _block_diag([getattr(b, what) if yb is None else yb
+                     for b, yb in zip(loops, ys, strict=True)])
     return (LoopMatrices(*((getattr(same, k) + getattr(y, k)) / 2 for k in "ABCD")),
             LoopMatrices(*((getattr(same, k) - getattr(y, k)) / 2 for k in "ABCD")))
 
@@ -272,11 +275,11 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], laws: list[LawLoop],
     """
     np_ = plant.n_states
     nb = len(loops)
-    sen = _block_diag([b.sensor for b in loops])
+    sen, sen_c = _pairs(loops, "sensor")  # sen_c: sensors that differ in x and y
     ctl = _law_matrices([w for w in laws if not w.on_axes], nb)
     axial = [w for w in laws if w.on_axes]
     wl = axis_law_matrices(axial, nb) if axial else None
-    amp, amp_c = _amplifiers(loops)  # amp_c: amplifiers that differ in x and y
+    amp, amp_c = _pairs(loops, "amplifier")  # amp_c: amplifiers that differ in x and y
     nw = wl.A.shape[0] if wl is not None else 0
     ns, nc, na = sen.A.shape[0], ctl.A.shape[0] + nw, amp.A.shape[0]
     n = np_ + ns + nc + na
@@ -288,18 +291,29 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], laws: list[LawLoop],
 
     # Signals as linear maps of the closed-loop state (and of the injection d):
     #   v_t = Ds Cp z + Cs xs;  v_c = g (Cc xc + Dc v_t) + d;  i_c = Ca xa + Da v_c
-    # and of its conjugate (laws on axes only): v_c gains vc_conj conj(zeta), i_c i_conj
+    # and of its conjugate (sensors, laws or amplifiers that differ in x and y): v_t gains
+    # vt_conj conj(zeta), v_c vc_conj, i_c i_conj
     vt = np.zeros((nb, n), dtype=complex)
     vt[:, ip] = sen.D @ Cp
     vt[:, is_] = sen.C
+    vt_conj = vc_conj = i_conj = None
+    if sen_c is not None:
+        vt_conj = np.zeros((nb, n), dtype=complex)
+        vt_conj[:, ip] = sen_c.D @ Cp.conj()
+        vt_conj[:, is_] = sen_c.C
+        vc_conj = g * (ctl.D @ vt_conj)
     vc = g * (ctl.D @ vt)
     vc[:, ib] += g * ctl.C
-    vc_conj = i_conj = None
     if wl is not None:
         vc += g * (wl.D @ vt)
         vc[:, iw] += g * wl.C
-        vc_conj = g * (wl.Dc @ vt.conj())
-        vc_conj[:, iw] += g * wl.Cc
+        add = g * (wl.Dc @ vt.conj())
+        add[:, iw] += g * wl.Cc
+        if vt_conj is not None:
+            vc += g * (wl.Dc @ vt_conj.conj())
+            add += g * (wl.D @ vt_conj)
+        vc_conj = add if vc_conj is None else vc_conj + add
+    if vc_conj is not None:
         i_conj = amp.D @ vc_conj
     i_c = amp.D @ vc
     i_c[:, ia] += amp.C
@@ -326,10 +340,17 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], laws: list[LawLoop],
     # the conj(zeta) terms: the plant's (supports, actuators that differ in x and y), the
     # laws on axes'
     A_conj = None
-    if plant.A_conj is not None or wl is not None or amp_c is not None:
+    if plant.A_conj is not None or vc_conj is not None or amp_c is not None:
         A_conj = np.zeros((n, n), dtype=complex)
         if plant.A_conj is not None:
             A_conj[ip, ip] = plant.A_conj
+        if sen_c is not None:  # x_s' gains As_c conj(x_s) + Bs_c conj(y)
+            A_conj[is_, ip] += sen_c.B @ Cp.conj()
+            A_conj[is_, is_] += sen_c.A
+            A_conj[ib] += ctl.B @ vt_conj
+            if wl is not None:
+                A_conj[iw] += wl.B @ vt_conj
+                A0[iw] += wl.Bc @ vt_conj.conj()
         if plant.B_current_conj is not None:  # ki_minus conj(i_c): the current's conj term
             A_conj[ip] += plant.B_current_conj @ i_c.conj()
             if i_conj is not None:
@@ -339,6 +360,7 @@ def close_loop(plant: ModalPlant, loops: list[BearingLoop], laws: list[LawLoop],
         if wl is not None:
             A_conj[iw] += wl.Bc @ vt.conj()
             A_conj[iw, iw] += wl.Ac
+        if vc_conj is not None:
             A_conj[ia] += amp.B @ vc_conj
         if amp_c is not None:  # x_a' gains Ac conj(x_a) + Bc conj(v_c)
             A_conj[ia] += amp_c.B @ vc.conj()

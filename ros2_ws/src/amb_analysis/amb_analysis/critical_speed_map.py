@@ -39,14 +39,16 @@ def bearing_stiffness(bearing: MagneticBearing, s) -> np.ndarray:
     if axes is None:
         raise MachineError(f"critical speed map: bearing {bearing.name} is driven by an entry "
                            "of controllers, which has no stiffness of its own bearing alone")
-    if axes[0] != axes[1] or not bearing.amplifier_isotropic:
-        raise MachineError(f"critical speed map: bearing {bearing.name} has other laws or "
-                           "amplifiers in x and y; the map takes one stiffness per bearing")
+    if axes[0] != axes[1] or not (bearing.amplifier_isotropic and bearing.sensor_isotropic):
+        raise MachineError(f"critical speed map: bearing {bearing.name} has other laws, "
+                           "sensors or amplifiers in x and y; the map takes one stiffness per "
+                           "bearing")
     ctrl = axes[0]
     law = controller_tf(ctrl.pid.model_dump() if ctrl.pid else None,
                         ctrl.tf.model_dump() if ctrl.tf else None)
-    amp = first_order_lag(bearing.amplifier.gain, bearing.amplifier.tau)
-    sensor = first_order_lag(bearing.sensor.gain, bearing.sensor.tau)
+    a, g = bearing.axis_amplifiers[0], bearing.axis_sensors[0]  # the same on both axes
+    amp = first_order_lag(a.gain, a.tau)
+    sensor = first_order_lag(g.gain, g.tau)
     s = np.asarray(s, dtype=complex)
     return ki * amp(s) * law(s) * sensor(s) - ks
 

@@ -43,19 +43,20 @@ def _axis_maps(nb: int) -> tuple[np.ndarray, np.ndarray]:
 def sampled_loop_matrix(step: SampledStep, C_voltage: np.ndarray,
                         laws: list[DiscreteController], delay_steps: int = 0,
                         wiring: list[tuple[list[int], list[int]]] | None = None,
-                        axis_law: DiscreteController | None = None) -> np.ndarray:
+                        axis_law: DiscreteController | None = None,
+                        C_voltage_conj: np.ndarray | None = None) -> np.ndarray:
     """Closed-loop transition matrix of plant step, discrete laws and a pure delay.
 
     ``wiring``: each law's (input bearings, output bearings); None: law j serves bearing j.
     ``axis_law``: the laws on axes as one real law over every axis signal (``A.x, A.y,
     B.x, ...``), its outputs the axes the laws on bearings leave undriven.
-    With supports or actuators that differ in x and y (``step.Ad_conj``), the matrix of
-    ``[state, conj(state)]``: ``[[T, T_conj], [conj(T_conj), conj(T)]]``, where ``T_conj``
-    carries the plant's ``Ad_conj conj(x) + Bd_conj conj(i)`` (the laws on bearings are
-    real and alike on x and y, so the conjugate loop is the same loop). With an
-    ``axis_law``, the matrix of ``[state, conj(state), r]`` (``r`` its real states):
-    ``[[T, T_conj, T_r], [conj(T_conj), conj(T), conj(T_r)], [R, conj(R), A_r]]``. Either
-    way its eigenvalues are the real sampled loop's."""
+    ``C_voltage_conj``: the sensor voltages' conj(x) term (sensors that differ in x and y).
+    With supports or actuators that differ in x and y (``step.Ad_conj``) or such sensors,
+    the matrix of ``[state, conj(state)]``: ``[[T, T_conj], [conj(T_conj), conj(T)]]``,
+    where ``T_conj`` carries every conj term (the laws on bearings are real and alike on
+    x and y). With an ``axis_law``, the matrix of ``[state, conj(state), r]`` (``r`` its
+    real states): ``[[T, T_conj, T_r], [conj(T_conj), conj(T), conj(T_r)], [R, conj(R),
+    A_r]]``. Either way its eigenvalues are the real sampled loop's."""
     if delay_steps < 0:
         raise ValueError(f"delay_steps: must be >= 0, got {delay_steps}")
     nb = C_voltage.shape[0]
@@ -63,10 +64,14 @@ def sampled_loop_matrix(step: SampledStep, C_voltage: np.ndarray,
     n_p = step.Ad.shape[0]
     n_c = sum(c.law.n_states for c in laws)
     n = n_p + n_c + delay_steps * nb
+    Cvc = np.zeros_like(C_voltage) if C_voltage_conj is None else C_voltage_conj
     T = np.zeros((n, n), dtype=complex)
+    Tc = np.zeros((n, n), dtype=complex)  # the conj(state) terms
     T[:n_p, :n_p] = step.Ad
-    # u_k = g (Cc xc_k + Dc v_k), v_k = C_v x_k, as a row map of the state (one per bearing)
+    # u_k = g (Cc xc_k + Dc v_k), v_k = C_v x_k (+ C_v,c conj(x_k)), as a row map of the
+    # state (one per bearing), u_conj of conj(state)
     u = np.zeros((nb, n), dtype=complex)
+    u_conj = np.zeros((nb, n), dtype=complex)
     r = n_p
     for c, (ins, outs) in zip(laws, wiring, strict=True):
         k = c.law.n_states
@@ -76,15 +81,19 @@ def sampled_loop_matrix(step: SampledStep, C_voltage: np.ndarray,
         T[r:r + k, :n_p] = c.law.B @ Cv
         u[outs, r:r + k] = g * c.law.C
         u[outs, :n_p] = g * c.law.D @ Cv
+        if C_voltage_conj is not None:
+            Tc[r:r + k, :n_p] = c.law.B @ Cvc[ins]
+            u_conj[outs, :n_p] = g * c.law.D @ Cvc[ins]
         r += k
-    # the laws on axes: u gains u_conj conj(x) and u_r r (their real states r)
+    # the laws on axes read [Re v, Im v] = P x + conj(P x) and give u_r r (real states r)
     nr = axis_law.law.n_states if axis_law is not None else 0
-    u_conj, u_r = np.zeros((nb, n), dtype=complex), np.zeros((nb, nr), dtype=complex)
+    u_r = np.zeros((nb, nr), dtype=complex)
     if axis_law is not None:
         E, F = _axis_maps(nb)
+        P = E @ C_voltage + E.conj() @ Cvc.conj()  # of x; of conj(x): conj(P)
         g, law = axis_law.gain_scale, axis_law.law
-        u[:, :n_p] += g * F @ law.D @ E @ C_voltage
-        u_conj[:, :n_p] = g * F @ law.D @ E.conj() @ C_voltage.conj()
+        u[:, :n_p] += g * F @ law.D @ P
+        u_conj[:, :n_p] += g * F @ law.D @ P.conj()
         u_r[:] = g * F @ law.C
     # i_k as a row map of the state: u itself, or the last delay register
     held, held_conj, held_r = u, u_conj, u_r
@@ -92,31 +101,30 @@ def sampled_loop_matrix(step: SampledStep, C_voltage: np.ndarray,
         d0 = n_p + n_c  # registers r_1..r_d per bearing, r_1 <- u_k, i_k = r_d
         first = slice(d0, d0 + nb)
         T[first] = u
+        Tc[first] = u_conj
         for m in range(1, delay_steps):
             T[d0 + m * nb:d0 + (m + 1) * nb, d0 + (m - 1) * nb:d0 + m * nb] = np.eye(nb)
         held = np.zeros((nb, n), dtype=complex)
         held[:, d0 + (delay_steps - 1) * nb:] = np.eye(nb)
         held_conj, held_r = np.zeros_like(u_conj), np.zeros_like(u_r)
     T[:n_p] += step.Bd @ held
-    if step.Ad_conj is None and axis_law is None:
-        return T
-    Tc = np.zeros((n, n), dtype=complex)
+    Tc[:n_p] += step.Bd @ held_conj
     if step.Ad_conj is not None:
-        Tc[:n_p, :n_p] = step.Ad_conj
+        Tc[:n_p, :n_p] += step.Ad_conj
         Tc[:n_p] += step.Bd_conj @ held.conj()
+        T[:n_p] += step.Bd_conj @ held_conj.conj()
+    if step.Ad_conj is None and axis_law is None and C_voltage_conj is None:
+        return T
     if axis_law is None:
         return np.block([[T, Tc], [Tc.conj(), T.conj()]])
     Tr = np.zeros((n, nr), dtype=complex)
-    Tc[:n_p] += step.Bd @ held_conj
     Tr[:n_p] += step.Bd @ held_r
     if delay_steps > 0:
-        Tc[first] = u_conj
         Tr[first] = u_r
     if step.Ad_conj is not None:
-        T[:n_p] += step.Bd_conj @ held_conj.conj()
         Tr[:n_p] += step.Bd_conj @ held_r.conj()
     R = np.zeros((nr, n), dtype=complex)
-    R[:, :n_p] = axis_law.law.B @ E @ C_voltage
+    R[:, :n_p] = axis_law.law.B @ P
     return np.block([[T, Tc, Tr], [Tc.conj(), T.conj(), Tr.conj()],
                      [R, R.conj(), axis_law.law.A.astype(complex)]])
 
@@ -143,7 +151,7 @@ class SampledLoop:
         """Closed-loop transition matrix over one sample at ``speed`` [rad/s]."""
         step = sample(self.sensed, arguments.value("speed", speed), self.dt)
         return sampled_loop_matrix(step, self.sensed.C_voltage, self.laws, self.delay_steps,
-                                   self.wiring, self.axis_law)
+                                   self.wiring, self.axis_law, self.sensed.C_voltage_conj)
 
     def eigenvalues(self, speed: float) -> np.ndarray:
         """s-plane eigenvalues ``ln(z)/dt`` [1/s] (z = 0 maps to -inf)."""

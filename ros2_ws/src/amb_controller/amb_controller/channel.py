@@ -44,12 +44,12 @@ def _per_axis(v) -> list:
 
 
 def bearing_settings_error(s: dict) -> str | None:
-    """Reason a bearing's settings cannot be used, or None (``amp_gain`` and ``amp_tau``
-    may be given per axis as ``[x, y]``)."""
+    """Reason a bearing's settings cannot be used, or None (``sensor_gain``, ``amp_gain``
+    and ``amp_tau`` may be given per axis as ``[x, y]``)."""
     name = s.get("name", "?")
-    v = s.get("sensor_gain")
-    if not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
-        return f"{name}.sensor_gain: must be finite and > 0, got {v!r}"
+    for v in _per_axis(s.get("sensor_gain")):
+        if not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
+            return f"{name}.sensor_gain: must be finite and > 0, got {s.get('sensor_gain')!r}"
     for v in _per_axis(s.get("amp_gain")):
         if not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
             return f"{name}.amp_gain: must be finite and > 0, got {s.get('amp_gain')!r}"
@@ -180,7 +180,7 @@ class ControllerBank:
             self.axis_controller = DiscreteController(
                 system, 1, limit=[_axis_limit(bearings[a // 2], a % 2) for a in range(2 * nb)],
                 groups=groups)
-        self._gain = np.repeat([float(s["sensor_gain"]) for s in bearings], 2)
+        self._gain = np.array([float(g) for s in bearings for g in _per_axis(s["sensor_gain"])])
         self._out = np.zeros(len(self.names))
         self._v = np.empty(len(self.names))
         self._v2 = self._v.reshape(-1, 2)  # (bearing, axis) view

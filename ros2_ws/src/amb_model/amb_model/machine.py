@@ -375,13 +375,13 @@ class Lag(_Section):
 
 
 class LagAxes(_Section):
-    """An amplifier given per axis, ``{x: {gain, tau}, y: {gain, tau}}``."""
+    """A sensor or an amplifier given per axis, ``{x: {gain, tau}, y: {gain, tau}}``."""
 
     x: Lag
     y: Lag
 
 
-# one amplifier for both axes, or one per axis
+# one sensor or amplifier for both axes, or one per axis
 LagField = Annotated[Union[Annotated[Lag, Tag("~one")],  # noqa: UP007
                            Annotated[LagAxes, Tag("~axes")]],
                      Discriminator(lambda v: _per_axis_form(v, LagAxes))]
@@ -549,7 +549,7 @@ class MagneticBearing(_Section):
     stator_actuator_node: StrictInt | None = Field(default=None, ge=0)
     stator_sensor_node: StrictInt | None = Field(default=None, ge=0)
     actuator: ActuatorField
-    sensor: Lag  # V/m, s
+    sensor: LagField  # V/m, s; or {x: ..., y: ...}
     amplifier: LagField  # A/V, s; or {x: ..., y: ...}
     # None: entries of `controllers` drive it; {x: ..., y: ...}: a law per axis
     controller: ControllerField | None = None
@@ -591,6 +591,18 @@ class MagneticBearing(_Section):
         """The same ki and ks in x and y (the complex-coordinate model holds it)."""
         (kx, sx), (ky, sy) = self.axis_coefficients
         return kx == ky and sx == sy
+
+    @property
+    def axis_sensors(self) -> tuple[Lag, Lag]:
+        """The sensor of the x axis and of the y axis (the same one unless given per axis)."""
+        a = self.sensor
+        return (a.x, a.y) if isinstance(a, LagAxes) else (a, a)
+
+    @property
+    def sensor_isotropic(self) -> bool:
+        """The same sensor gain and lag in x and y."""
+        x, y = self.axis_sensors
+        return x == y
 
     @property
     def axis_amplifiers(self) -> tuple[Lag, Lag]:

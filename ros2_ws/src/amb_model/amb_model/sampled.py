@@ -37,6 +37,8 @@ class SensedPlant:
     A_conj: np.ndarray | None = None  # x' gains A_conj conj(x): anisotropic supports
     # x' gains B_current_conj conj(i): an actuator whose ki differs in x and y
     B_current_conj: np.ndarray | None = None
+    # v gains C_voltage_conj conj(x): a sensor that differs in x and y
+    C_voltage_conj: np.ndarray | None = None
 
     @property
     def n_states(self) -> int:
@@ -48,10 +50,22 @@ class SensedPlant:
 
 def sensed_plant(machine: Machine, plant: ModalPlant | None = None) -> SensedPlant:
     """Attach each bearing's sensor lag to the modal plant (supports that differ in x and
-    y included: ``A_conj``)."""
+    y included: ``A_conj``). A sensor that differs in x and y pairs its x and y lag states
+    into one complex state: ``(x + y)/2`` as the lag, ``(x - y)/2`` on conj terms
+    (``A_conj``, ``C_voltage_conj``)."""
     plant = plant or modal_plant(machine, bearings=True, anisotropic=True)
     n_p, nb = plant.n_states, len(plant.bearings)
-    blocks = [sensor_lag(b.sensor.gain, b.sensor.tau) for b in machine.magnetic_bearings]
+    blocks, conj_blocks = [], []  # per bearing (x + y)/2 and (x - y)/2 of its two lags
+    for b in machine.magnetic_bearings:
+        lx, ly = (sensor_lag(a.gain, a.tau) for a in b.axis_sensors)
+        if lx[0].shape != ly[0].shape:
+            raise MachineError(
+                f"bearing {b.name}: its sensor has a lag on one axis only (tau 0 on the "
+                "other); the model pairs the x and y sensor states, so give both axes a "
+                "tau > 0 or both 0")
+        blocks.append(tuple((X + Y) / 2 for X, Y in zip(lx, ly, strict=True)))
+        conj_blocks.append(None if b.sensor_isotropic
+                           else tuple((X - Y) / 2 for X, Y in zip(lx, ly, strict=True)))
     n_s = sum(b[0].shape[0] for b in blocks)
     n = n_p + n_s
     A0 = np.zeros((n, n), dtype=complex)
@@ -59,13 +73,22 @@ def sensed_plant(machine: Machine, plant: ModalPlant | None = None) -> SensedPla
     A1 = np.zeros((n, n), dtype=complex)
     A1[:n_p, :n_p] = plant.A1
     Cv = np.zeros((nb, n), dtype=complex)
+    per_axis = any(c is not None for c in conj_blocks)
+    A_conj = np.zeros((n, n), dtype=complex) if per_axis or plant.A_conj is not None else None
+    Cv_conj = np.zeros((nb, n), dtype=complex) if per_axis else None
     r = n_p
-    for j, (As, Bs, Cs, Ds) in enumerate(blocks):
+    for j, ((As, Bs, Cs, Ds), minus) in enumerate(zip(blocks, conj_blocks, strict=True)):
         k = As.shape[0]
         A0[r:r + k, r:r + k] = As
         A0[r:r + k, :n_p] = Bs @ plant.C_sensor[j:j + 1]
         Cv[j, r:r + k] = Cs[0]
         Cv[j, :n_p] += Ds[0, 0] * plant.C_sensor[j]
+        if minus is not None:  # the x and y sensors differ: conj terms (reading conj(y))
+            Am, Bm, Cm, Dm = minus
+            A_conj[r:r + k, r:r + k] = Am
+            A_conj[r:r + k, :n_p] = Bm @ plant.C_sensor[j:j + 1].conj()
+            Cv_conj[j, r:r + k] = Cm[0]
+            Cv_conj[j, :n_p] += Dm[0, 0] * plant.C_sensor[j].conj()
         r += k
 
     def pad_rows(B: np.ndarray) -> np.ndarray:
@@ -74,9 +97,7 @@ def sensed_plant(machine: Machine, plant: ModalPlant | None = None) -> SensedPla
     def pad_cols(C: np.ndarray) -> np.ndarray:
         return np.hstack([C, np.zeros((C.shape[0], n_s), dtype=C.dtype)])
 
-    A_conj = None
-    if plant.A_conj is not None:  # the sensors read x + j y as they are: no conj term
-        A_conj = np.zeros((n, n), dtype=complex)
+    if plant.A_conj is not None:
         A_conj[:n_p, :n_p] = plant.A_conj
     return SensedPlant(
         A0=A0, A1=A1,
@@ -90,6 +111,7 @@ def sensed_plant(machine: Machine, plant: ModalPlant | None = None) -> SensedPla
         A_conj=A_conj,
         B_current_conj=(None if plant.B_current_conj is None
                         else pad_rows(plant.B_current_conj)),
+        C_voltage_conj=Cv_conj,
     )
 
 
@@ -279,7 +301,10 @@ class SampledPlant:
 
     def voltages(self) -> np.ndarray:
         """Complex sensor outputs v = v_x + j v_y [V], one per bearing."""
-        return self.sensed.C_voltage @ self.x
+        v = self.sensed.C_voltage @ self.x
+        if self.sensed.C_voltage_conj is not None:
+            v = v + self.sensed.C_voltage_conj @ self.x.conj()
+        return v
 
     def sensor_displacements(self) -> np.ndarray:
         """Complex displacement at each sensor [m]."""

@@ -6,7 +6,7 @@ Signals at the edge are real arrays per axis in ``Machine.axis_names`` order
 
 One sample (k -> k+1)::
 
-    y_k = C_v x_k / sensor_gain + noise_k              measure()  [m]
+    y_k = C_v x_k / sensor_gain + noise_k              measure()  [m] (per axis)
     i_k = u_{k-d}                                      input delay d = input_delay_steps
     x_{k+1} = Ad x_k + Bd (i_k + i_nl,k) + ...          step(u_k)  (SampledPlant, exact ZOH)
 
@@ -105,7 +105,14 @@ def rigid_offset_state(plant: SampledPlant, offset: complex) -> np.ndarray:
     n_p = sensed.n_plant
     if sensed.n_states > n_p:  # sensor states at equilibrium: 0 = A_ss x_s + A_sp x_p
         A = sensed.A0
-        x[n_p:] = np.linalg.solve(A[n_p:, n_p:], -A[n_p:, :n_p] @ x[:n_p])
+        if sensed.C_voltage_conj is None:  # the sensor rows hold no conj term
+            x[n_p:] = np.linalg.solve(A[n_p:, n_p:], -A[n_p:, :n_p] @ x[:n_p])
+        else:  # sensors that differ in x and y: with their conj terms, and the conjugate
+            Ac, ns = sensed.A_conj, sensed.n_states - n_p
+            lhs = np.block([[A[n_p:, n_p:], Ac[n_p:, n_p:]],
+                            [Ac[n_p:, n_p:].conj(), A[n_p:, n_p:].conj()]])
+            rhs = -(A[n_p:, :n_p] @ x[:n_p] + Ac[n_p:, :n_p] @ x[:n_p].conj())
+            x[n_p:] = np.linalg.solve(lhs, np.concatenate([rhs, rhs.conj()]))[:ns]
     return x
 
 
@@ -261,7 +268,7 @@ class Twin:
             raise ValueError(f"target_speed: must be finite [rad/s], got {target_speed!r}")
         self.names = list(machine.axis_names)
         self.n_bearings = len(bearings)
-        self._gain = np.array([b.sensor.gain for b in bearings], dtype=float)
+        self._gain = np.array([b.axis_sensors[0].gain for b in bearings], dtype=float)
         # per axis (A.x, A.y, B.x, ...): an actuator may differ in x and y
         ki_ks = np.array([b.axis_coefficients for b in bearings], dtype=float).reshape(-1, 2)
         self._ki_axis, self._ks_axis = ki_ks[:, 0].copy(), ki_ks[:, 1].copy()
@@ -318,7 +325,17 @@ class Twin:
         self._limit = (np.array([lim if lim is not None else np.inf for lim in limits])
                        if any(lim is not None for lim in limits) else None)
         self._neg_limit = None if self._limit is None else -self._limit
-        self._C_meas = self.plant.sensed.C_voltage / self._gain[:, None]
+        sensed = self.plant.sensed
+        self._C_meas = sensed.C_voltage / self._gain[:, None]
+        self._C_out_conj = None
+        if sensed.C_voltage_conj is not None:
+            # a sensor that differs in x and y: y_x = v_x / g_x, y_y = v_y / g_y, i.e.
+            # y = h+ v + h- conj(v) with h+- = (1/g_x +- 1/g_y) / 2, v = Cv x + Cv_c conj(x)
+            gx, gy = (np.array([b.axis_sensors[a].gain for b in bearings]) for a in (0, 1))
+            hp, hm = ((1 / gx + 1 / gy) / 2)[:, None], ((1 / gx - 1 / gy) / 2)[:, None]
+            Cv, Cvc = sensed.C_voltage, sensed.C_voltage_conj
+            self._C_meas = hp * Cv + hm * Cvc.conj()
+            self._C_out_conj = np.vstack([hp * Cvc + hm * Cv.conj(), np.zeros_like(C_gap)])
         # every output of a state in one product: measured displacement, then actuator gap
         self._C_out = np.vstack([self._C_meas, C_gap])
         self._out = np.empty(2 * self.n_bearings, dtype=complex)
@@ -351,6 +368,8 @@ class Twin:
         check on them."""
         x = self.plant.x
         np.dot(self._C_out, x, out=self._out)
+        if self._C_out_conj is not None:
+            self._out += self._C_out_conj @ x.conj()
         # one sum: any nan or inf in the state makes it non-finite (so does a state near
         # 1e308, far beyond every runaway bound)
         if not cmath.isfinite(np.add.reduce(x)):
@@ -455,16 +474,20 @@ class Twin:
 
 
 def controller_settings(machine: Machine) -> list[dict]:
-    """Each bearing's amplifier (``[x, y]`` values when given per axis and different),
-    sensor gain and current limit as plain dicts, the shape
+    """Each bearing's amplifier and sensor gain (``[x, y]`` values when given per axis and
+    different) and current limit as plain dicts, the shape
     :class:`amb_controller.channel.ControllerBank` takes (the controller core never reads
     the machine file itself); the laws are :func:`controller_laws`."""
     def amp(b, key: str):  # one value, or [x, y] for an amplifier given per axis
         x, y = (getattr(a, key) for a in b.axis_amplifiers)
         return x if b.amplifier_isotropic else [x, y]
 
+    def sensor_gain(b):  # one value, or [x, y] for a sensor given per axis
+        x, y = (a.gain for a in b.axis_sensors)
+        return x if x == y else [x, y]
+
     return [{"name": b.name, "amp_gain": amp(b, "gain"), "amp_tau": amp(b, "tau"),
-             "sensor_gain": b.sensor.gain, "max_current": list(b.axis_max_current)}
+             "sensor_gain": sensor_gain(b), "max_current": list(b.axis_max_current)}
             for b in machine.magnetic_bearings]
 
 
