@@ -88,7 +88,8 @@ def pid_polynomials(p: dict) -> tuple[np.ndarray, np.ndarray]:
     return N, np.polymul([ti, 0.0], [tau, 1.0])
 
 
-def closed_form_roots(speed: float) -> np.ndarray:
+def closed_form_roots(speed: float, translation: dict = TRANSLATION,
+                      tilt: dict = TILT) -> np.ndarray:
     """The roots of the cylindrical and the conical quartic (module docstring)."""
     length = 2 * A_HALF
     m_shaft = RHO * np.pi * OD**2 / 4 * length
@@ -97,11 +98,11 @@ def closed_form_roots(speed: float) -> np.ndarray:
     It = JT_DISK + 2 * M_END * A_HALF**2 + m_shaft * (length**2 / 12 + r2 / 4)
     Ip = JP_DISK + m_shaft * r2 / 2
     K = KI * KA * GAIN
-    Nt, Dt = pid_polynomials(TRANSLATION)
-    Nr, Dr = pid_polynomials(TILT)
-    cyl = np.polyadd(np.polymul([m, 0.0, -2 * KS], Dt), 2 * K * TRANSLATION["kc"] * Nt)
+    Nt, Dt = pid_polynomials(translation)
+    Nr, Dr = pid_polynomials(tilt)
+    cyl = np.polyadd(np.polymul([m, 0.0, -2 * KS], Dt), 2 * K * translation["kc"] * Nt)
     con = np.polyadd(np.polymul([It, -1j * speed * Ip, -2 * A_HALF**2 * KS], Dr),
-                     2 * A_HALF**2 * K * TILT["kc"] * Nr)
+                     2 * A_HALF**2 * K * tilt["kc"] * Nr)
     return np.concatenate([np.roots(cyl), np.roots(con)])
 
 

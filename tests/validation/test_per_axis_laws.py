@@ -63,6 +63,8 @@ from test_mimo_control import (
     RHO,
     TILT,
     TRANSLATION,
+    closed_form_roots,
+    cog_law,
     matched_error,
     pid_polynomials,
     rigid_rotor,
@@ -404,6 +406,21 @@ def test_the_offline_twin_with_per_axis_laws_follows_the_sampled_loop_matrix(cas
     assert np.abs(ref[-1]).max() < 0.5 * np.abs(ref[0]).max()  # it levitates
     x, y = ref[:, 0::2], ref[:, 1::2]  # x and y answer the offset differently
     assert np.max(np.abs(x / np.abs(x).max() - y / np.abs(y).max())) > 1e-2
+
+
+# --- the rigid rotor's closed forms -------------------------------------------------------
+
+def test_cog_control_with_other_gains_in_y_gives_each_planes_quartics_at_rest():
+    """At rest the x and y planes separate, and in each the cylindrical and the conical
+    loops: the quartics of test_mimo_control with the x gains, and with the y gains."""
+    t_y, r_y = {**TRANSLATION, "kc": 1.6}, {**TILT, "kc": 2.6, "td": 4.0e-4}
+    d = rigid_rotor().model_dump(exclude_unset=True)
+    d["controllers"] = [cog_law("x", TRANSLATION, TILT), cog_law("y", t_y, r_y)]
+    m = Machine.from_dict(d)
+    assert [law.on_axes for law in machine_laws(m)] == [True, True]
+    ref = np.concatenate([closed_form_roots(0.0), closed_form_roots(0.0, t_y, r_y)])
+    assert np.all(ref.real < 0)
+    assert matched_error(aa.eigenvalues(m, 0.0), ref) < 1e-9
 
 
 # --- cross feedback between the planes: a law that mixes x and y ---------------------------
