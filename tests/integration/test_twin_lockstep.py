@@ -91,6 +91,30 @@ def test_lockstep_run_equals_offline_simulation_sample_by_sample(tmp_path):
     assert du <= 1e-12 * np.abs(u).max()
 
 
+def levitates_exactly_as_offline(tmp_path, machine, m: Machine, n: int, seed: int,
+                                 label: str) -> tuple[np.ndarray, np.ndarray]:
+    """``machine`` (its file; ``m`` read from it) through the nodes in lockstep, released
+    off centre under gravity with the nonlinear actuator, a run-up and seeded sensor noise,
+    against the offline loop of the same cores: bit for bit (one BLAS thread each), and it
+    levitates. Returns the recorded positions and currents."""
+    dt = m.twin.dt
+    opts = dict(initial_offset=[8.0e-5, -6.0e-5], actuator_law="nonlinear", initial_speed=0.0,
+                speed=600.0, acceleration=4000.0, sensor_noise=2e-7, noise_seed=seed)
+    y, u = lockstep_run(tmp_path, n, opts, dt=dt, machine=machine)
+    sim = simulate(m, dt, n, initial_offset=complex(*opts["initial_offset"]), speed=0.0,
+                   target_speed=600.0, acceleration=4000.0, actuator_law="nonlinear",
+                   sensor_noise=2e-7, seed=seed)
+    dy = np.abs(y - sim.positions[:n]).max()
+    du = np.abs(u - sim.currents[:n]).max()
+    print(f"{label}, lockstep vs offline over {n} samples: max |dy| = {dy:.3e} m, "
+          f"max |du| = {du:.3e} A")
+    assert dy == 0.0 and du == 0.0
+    # it levitates: the sensors leave the offset towards the centre (gravity sag < offset)
+    r0, r1 = (np.hypot(y[k, 0::2], y[k, 1::2]).max() for k in (0, -1))
+    assert r1 < 0.5 * r0, (r0, r1)
+    return y, u
+
+
 def test_the_twin_levitates_the_cog_rig_from_an_offset_exactly_as_offline(tmp_path):
     """Translation/tilt control (one law over both bearings per axis) through the nodes:
     the rig of config/machines/rig_cog_control.yaml released off centre under gravity,
@@ -98,22 +122,8 @@ def test_the_twin_levitates_the_cog_rig_from_an_offset_exactly_as_offline(tmp_pa
     the rotor: both channels work); the controller node answers both bearings of a sample
     together."""
     machine = rh.REPO / "config" / "machines" / "rig_cog_control.yaml"
-    m = Machine.from_yaml(machine)
-    dt, n = m.twin.dt, 1500
-    opts = dict(initial_offset=[8.0e-5, -6.0e-5], actuator_law="nonlinear", initial_speed=0.0,
-                speed=600.0, acceleration=4000.0, sensor_noise=2e-7, noise_seed=3)
-    y, u = lockstep_run(tmp_path, n, opts, dt=dt, machine=machine)
-    sim = simulate(m, dt, n, initial_offset=complex(*opts["initial_offset"]), speed=0.0,
-                   target_speed=600.0, acceleration=4000.0, actuator_law="nonlinear",
-                   sensor_noise=2e-7, seed=3)
-    dy = np.abs(y - sim.positions[:n]).max()
-    du = np.abs(u - sim.currents[:n]).max()
-    print(f"COG rig, lockstep vs offline over {n} samples: max |dy| = {dy:.3e} m, "
-          f"max |du| = {du:.3e} A")
-    assert dy == 0.0 and du == 0.0  # bit for bit: the same cores, one BLAS thread each
-    # it levitates: the sensors leave the offset towards the centre (gravity sag < offset)
-    r0, r1 = (np.hypot(y[k, 0::2], y[k, 1::2]).max() for k in (0, -1))
-    assert r1 < 0.5 * r0, (r0, r1)
+    _, u = levitates_exactly_as_offline(tmp_path, machine, Machine.from_yaml(machine), 1500, 3,
+                                        "COG rig")
     assert np.abs(u[:, :2] - u[:, 2:]).max() > 1e-3  # the tilt channel drove A and B apart
 
 
@@ -204,17 +214,4 @@ def test_the_twin_runs_laws_that_differ_in_x_and_y_exactly_as_offline(tmp_path):
 
     machine, m = per_axis_machine_file(tmp_path)
     assert [law.name for law in machine_laws(m) if law.on_axes] == ["A.x", "A.y", "B_both"]
-    dt, n = m.twin.dt, 1500
-    opts = dict(initial_offset=[8.0e-5, -6.0e-5], actuator_law="nonlinear", initial_speed=0.0,
-                speed=600.0, acceleration=4000.0, sensor_noise=2e-7, noise_seed=5)
-    y, u = lockstep_run(tmp_path, n, opts, dt=dt, machine=machine)
-    sim = simulate(m, dt, n, initial_offset=complex(*opts["initial_offset"]), speed=0.0,
-                   target_speed=600.0, acceleration=4000.0, actuator_law="nonlinear",
-                   sensor_noise=2e-7, seed=5)
-    dy = np.abs(y - sim.positions[:n]).max()
-    du = np.abs(u - sim.currents[:n]).max()
-    print(f"per-axis laws, lockstep vs offline over {n} samples: max |dy| = {dy:.3e} m, "
-          f"max |du| = {du:.3e} A")
-    assert dy == 0.0 and du == 0.0  # bit for bit: the same cores, one BLAS thread each
-    r0, r1 = (np.hypot(y[k, 0::2], y[k, 1::2]).max() for k in (0, -1))
-    assert r1 < 0.5 * r0, (r0, r1)  # it levitates
+    levitates_exactly_as_offline(tmp_path, machine, m, 1500, 5, "per-axis laws")

@@ -88,16 +88,22 @@ def pid_polynomials(p: dict) -> tuple[np.ndarray, np.ndarray]:
     return N, np.polymul([ti, 0.0], [tau, 1.0])
 
 
-def closed_form_roots(speed: float, translation: dict = TRANSLATION,
-                      tilt: dict = TILT) -> np.ndarray:
-    """The roots of the cylindrical and the conical quartic (module docstring)."""
+def rigid_rotor_constants() -> tuple[float, float, float, float]:
+    """Mass m [kg], transverse and polar inertia It, Ip about the centre [kg m^2] (the
+    shaft's own included) and the loop gain K = ki ka g [N/m] of :func:`rigid_rotor`."""
     length = 2 * A_HALF
     m_shaft = RHO * np.pi * OD**2 / 4 * length
     r2 = (OD / 2) ** 2
     m = M_DISK + 2 * M_END + m_shaft
     It = JT_DISK + 2 * M_END * A_HALF**2 + m_shaft * (length**2 / 12 + r2 / 4)
     Ip = JP_DISK + m_shaft * r2 / 2
-    K = KI * KA * GAIN
+    return m, It, Ip, KI * KA * GAIN
+
+
+def closed_form_roots(speed: float, translation: dict = TRANSLATION,
+                      tilt: dict = TILT) -> np.ndarray:
+    """The roots of the cylindrical and the conical quartic (module docstring)."""
+    m, It, Ip, K = rigid_rotor_constants()
     Nt, Dt = pid_polynomials(translation)
     Nr, Dr = pid_polynomials(tilt)
     cyl = np.polyadd(np.polymul([m, 0.0, -2 * KS], Dt), 2 * K * translation["kc"] * Nt)

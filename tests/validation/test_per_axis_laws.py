@@ -51,16 +51,7 @@ from test_anisotropic_supports import (
 )
 from test_mimo_control import (
     A_HALF,
-    GAIN,
-    JP_DISK,
-    JT_DISK,
-    KA,
-    KI,
     KS,
-    M_DISK,
-    M_END,
-    OD,
-    RHO,
     TILT,
     TRANSLATION,
     closed_form_roots,
@@ -68,6 +59,7 @@ from test_mimo_control import (
     matched_error,
     pid_polynomials,
     rigid_rotor,
+    rigid_rotor_constants,
 )
 
 import amb_analysis as aa
@@ -113,6 +105,38 @@ def isotropic_rig(pid: dict, full: bool = True) -> Machine:
 def relative_error(got: np.ndarray, ref: np.ndarray) -> float:
     assert got.size == ref.size, (got.size, ref.size)
     return float(np.max(np.abs(got - matched(got, ref)) / np.maximum(np.abs(ref), 1.0)))
+
+
+def real_xy_unbalance(m: Machine, w: float):
+    """The unbalance response of the real x/y loop at ``w`` [rad/s]: ``Z+``, ``Z-`` at every
+    rotor node, the solved state and each axis's amplifier-input row (bearing, axis)."""
+    A, Bf, Cq, model = real_xy_closed_loop(m, w)
+    reads = np.array([read for read, _ in test_anisotropic_supports.INJECTIONS])
+    F = w**2 * unbalance_force(m, model)
+    with warnings.catch_warnings():  # the unbalanced real matrix
+        warnings.simplefilter("ignore", la.LinAlgWarning)
+        X = la.solve(1j * w * np.eye(A.shape[0]) - A, Bf @ np.concatenate([F, -1j * F]))
+    q = Cq @ X
+    n, t = model.n_dofs, model.translation_dofs
+    Xu, Yv = q[:n][t], q[n:][t]
+    return (Xu + 1j * Yv) / 2, (Xu.conj() + 1j * Yv.conj()) / 2, X, reads
+
+
+def assert_the_real_xy_loop(m: Machine, w: float = 1200.0) -> None:
+    """Spectrum at rest and at 9000 rpm, the sensitivity of each axis (x and y differ) at
+    900 rad/s, and the unbalance ellipses at ``w`` [rad/s] against the real x/y loop."""
+    for speed in (0.0, 9000 * RPM):
+        assert relative_error(aa.eigenvalues(m, speed),
+                              la.eigvals(real_xy_closed_loop(m, speed)[0])) < 1e-8
+    A = real_xy_closed_loop(m, 900.0)[0]
+    mags = sensitivities_match_the_real_loop(m, A, np.array([5.0, 200.0, 900.0, 1350.0]),
+                                             900.0)
+    assert np.max(np.abs(mags[0] - mags[1])) > 1e-2  # x and y differ
+    r = aa.unbalance_response(m, [w])
+    zp, zm, _, _ = real_xy_unbalance(m, w)
+    scale = np.abs(zp).max()
+    assert np.abs(r.forward[0] - zp).max() < 1e-8 * scale
+    assert np.abs(r.backward[0] - zm).max() < 1e-8 * scale
 
 
 # --- the same law on both axes -------------------------------------------------------------
@@ -167,6 +191,26 @@ def test_one_law_on_both_planes_without_cross_terms_is_the_isotropic_model_in_ev
                           np.concatenate([z, z.conj()])) < 1e-9
 
 
+def assert_the_twin_follows_the_sampled_loop(m: Machine, delay: int = 0,
+                                             converges: bool = True) -> np.ndarray:
+    """The offline twin (the nodes' cores) against the sampled-loop matrix, released off
+    centre with ``delay`` samples of input delay; it levitates; without delay (and with
+    ``converges``) the sampled loop at 5 us is the continuous one to within 0.5 % on the
+    slow modes. Returns the reference positions per axis."""
+    dt, steps, offset = 2e-5, 400, 2e-5 - 1e-5j
+    sim = simulate(m, dt, steps, initial_offset=offset, input_delay_steps=delay)
+    ref = sampled_matrix_positions(m, dt, steps, offset, delay_steps=delay)
+    assert sim.positions.shape == ref.shape
+    assert np.max(np.abs(sim.positions - ref)) < 1e-9 * np.max(np.abs(ref))
+    assert np.abs(ref[-1]).max() < 0.5 * np.abs(ref[0]).max()  # it levitates
+    if delay == 0 and converges:  # the continuous loop has no delay: the sampled one tends
+        s = aa.eigenvalues(m, 600.0)
+        slow = s[(np.abs(s) < 3e3) & (s.imag > 1.0)]
+        d5 = SampledLoop(m, 5e-6).eigenvalues(600.0)
+        assert max(np.min(np.abs(d5 - w)) / abs(w) for w in slow) < 5e-3
+    return ref
+
+
 # --- laws that differ in x and y, against the real x/y loop -------------------------------
 
 @pytest.mark.parametrize("i0_y", [None, 3.0], ids=["isotropic actuators", "biased in y"])
@@ -188,15 +232,7 @@ def test_unbalance_orbits_with_per_axis_laws_are_the_real_xy_ellipses():
     r = aa.unbalance_response(m, speeds, list(range(m.n_nodes)))
     assert r.elliptical
     for i, w in enumerate(speeds):
-        A, Bf, Cq, model = real_xy_closed_loop(m, w)
-        F = w**2 * unbalance_force(m, model)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", la.LinAlgWarning)
-            X = la.solve(1j * w * np.eye(A.shape[0]) - A, Bf @ np.concatenate([F, -1j * F]))
-        q = Cq @ X
-        n, t = model.n_dofs, model.translation_dofs
-        Xu, Yv = q[:n][t], q[n:][t]
-        zp, zm = (Xu + 1j * Yv) / 2, (Xu.conj() + 1j * Yv.conj()) / 2
+        zp, zm, _, _ = real_xy_unbalance(m, w)
         scale = np.max(np.abs(zp))
         assert np.max(np.abs(r.forward[i] - zp)) < 1e-8 * scale
         assert np.max(np.abs(r.backward[i] - zm)) < 1e-8 * scale
@@ -258,12 +294,7 @@ def test_the_currents_of_per_axis_laws_without_lags_match_the_real_xy_loop(mixed
     speeds = np.array([500.0, 1500.0])
     r = aa.unbalance_response(m, speeds)
     for i, w in enumerate(speeds):
-        A, Bf, Cq, model = real_xy_closed_loop(m, w)
-        reads = np.array([read for read, _ in test_anisotropic_supports.INJECTIONS])
-        F = w**2 * unbalance_force(m, model)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", la.LinAlgWarning)
-            X = la.solve(1j * w * np.eye(A.shape[0]) - A, Bf @ np.concatenate([F, -1j * F]))
+        _, _, X, reads = real_xy_unbalance(m, w)
         ix, iy = ka * (reads[0::2] @ X), ka * (reads[1::2] @ X)
         ip, im = (ix + 1j * iy) / 2, (ix.conj() + 1j * iy.conj()) / 2
         scale = np.abs(ip).max()
@@ -358,9 +389,8 @@ def test_the_sensitivity_verdicts_check_both_axes_of_laws_that_differ():
 def test_the_analyses_that_do_not_take_laws_on_axes_say_so():
     m = per_axis_rig(full=False)
     with pytest.raises(MachineError, match=r"^magnetic_bearings\[0\].controller, "
-                                           r"magnetic_bearings\[1\].controller \(laws "
-                                           r"\['A.x', 'A.y', 'B.x', 'B.y'\]\): laws that differ "
-                                           "in x and y"):
+                                           r"magnetic_bearings\[1\].controller: sensors, laws "
+                                           "or amplifiers that differ in x and y"):
         closed_loop(m)  # a caller that does not take A_conj
     with pytest.raises(MachineError, match="other laws, sensors or amplifiers in x and y"):
         aa.critical_speed_map(m, [1e5, 1e6])
@@ -397,13 +427,8 @@ def test_the_offline_twin_with_per_axis_laws_follows_the_sampled_loop_matrix(cas
     if case == "mixed":
         d["magnetic_bearings"][1]["controller"] = {"pid": PID}
     d["gravity"], d["unbalance"] = False, []  # T is homogeneous
-    m = Machine.from_dict(d)
-    dt, steps, offset = 2e-5, 400, 2e-5 - 1e-5j
-    sim = simulate(m, dt, steps, initial_offset=offset, input_delay_steps=delay)
-    ref = sampled_matrix_positions(m, dt, steps, offset, delay_steps=delay)
-    assert sim.positions.shape == ref.shape
-    assert np.max(np.abs(sim.positions - ref)) < 1e-9 * np.max(np.abs(ref))
-    assert np.abs(ref[-1]).max() < 0.5 * np.abs(ref[0]).max()  # it levitates
+    ref = assert_the_twin_follows_the_sampled_loop(Machine.from_dict(d), delay,
+                                                   converges=False)
     x, y = ref[:, 0::2], ref[:, 1::2]  # x and y answer the offset differently
     assert np.max(np.abs(x / np.abs(x).max() - y / np.abs(y).max())) > 1e-2
 
@@ -451,13 +476,7 @@ def cross_fed_rigid_rotor() -> Machine:
 def cross_fed_roots(speed: float) -> np.ndarray:
     """Roots of the cylindrical quartic and the cross-fed conical quintic, with their
     conjugates (the loop of conj(q))."""
-    length = 2 * A_HALF
-    m_shaft = RHO * np.pi * OD**2 / 4 * length
-    r2 = (OD / 2) ** 2
-    m = M_DISK + 2 * M_END + m_shaft
-    It = JT_DISK + 2 * M_END * A_HALF**2 + m_shaft * (length**2 / 12 + r2 / 4)
-    Ip = JP_DISK + m_shaft * r2 / 2
-    K = KI * KA * GAIN
+    m, It, Ip, K = rigid_rotor_constants()
     Nt, Dt = pid_polynomials(TRANSLATION)
     Nr, Dr = pid_polynomials(TILT)
     lag = [TAU_CROSS, 1.0]
@@ -537,6 +556,9 @@ def test_an_amplifier_given_per_axis_with_the_same_numbers_is_the_isotropic_mode
     iso = Machine.from_yaml(RIG)
     assert not any(law.on_axes for law in machine_laws(same))
     assert np.array_equal(aa.eigenvalues(same, 900.0), aa.eigenvalues(iso, 900.0))
+    runs = [simulate(m, 2e-5, 200, initial_offset=5e-5 - 3e-5j) for m in (same, iso)]
+    assert np.array_equal(runs[0].positions, runs[1].positions)
+    assert np.array_equal(runs[0].currents, runs[1].currents)
 
 
 @pytest.mark.parametrize(("lag", "i0_y"), [(True, None), (False, 3.0)],
@@ -546,30 +568,13 @@ def test_amplifiers_that_differ_in_x_and_y_match_the_real_xy_loop(lag, i0_y):
     and (without lags) the currents, forward and backward."""
     m = per_axis_amplifier_rig(lag=lag, i0_y=i0_y)
     assert all(law.on_axes for law in machine_laws(m))  # the amplifier makes the law's output
-    for speed in (0.0, 9000 * RPM):
-        assert relative_error(aa.eigenvalues(m, speed),
-                              la.eigvals(real_xy_closed_loop(m, speed)[0])) < 1e-8
-    A = real_xy_closed_loop(m, 900.0)[0]
-    mags = sensitivities_match_the_real_loop(m, A, np.array([5.0, 200.0, 900.0, 1350.0]),
-                                             900.0)
-    assert np.max(np.abs(mags[0] - mags[1])) > 1e-2  # x and y differ
-    w = 1200.0
-    r = aa.unbalance_response(m, [w])
-    A, Bf, Cq, model = real_xy_closed_loop(m, w)
-    F = w**2 * unbalance_force(m, model)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", la.LinAlgWarning)
-        X = la.solve(1j * w * np.eye(A.shape[0]) - A, Bf @ np.concatenate([F, -1j * F]))
-    q = Cq @ X
-    n, t = model.n_dofs, model.translation_dofs
-    zp, zm = (q[:n][t] + 1j * q[n:][t]) / 2, (q[:n][t].conj() + 1j * q[n:][t].conj()) / 2
-    scale = np.abs(zp).max()
-    assert np.abs(r.forward[0] - zp).max() < 1e-8 * scale
-    assert np.abs(r.backward[0] - zm).max() < 1e-8 * scale
+    assert_the_real_xy_loop(m)
     if not lag:  # the current of an axis is its own amplifier gain times its command
-        reads = np.array([read for read, _ in test_anisotropic_supports.INJECTIONS])
-        kx = np.array([b.axis_amplifiers[0].gain for b in m.magnetic_bearings])
-        ky = np.array([b.axis_amplifiers[1].gain for b in m.magnetic_bearings])
+        w = 1200.0
+        r = aa.unbalance_response(m, [w])
+        _, _, X, reads = real_xy_unbalance(m, w)
+        kx, ky = (np.array([b.axis_amplifiers[a].gain for b in m.magnetic_bearings])
+                  for a in (0, 1))
         ix, iy = kx * (reads[0::2] @ X), ky * (reads[1::2] @ X)
         ip, im = (ix + 1j * iy) / 2, (ix.conj() + 1j * iy.conj()) / 2
         assert np.abs(r.current[0] - ip).max() < 1e-8 * np.abs(ip).max()
@@ -580,15 +585,7 @@ def test_amplifiers_that_differ_in_x_and_y_match_the_real_xy_loop(lag, i0_y):
 def test_the_offline_twin_with_amplifiers_that_differ_follows_the_sampled_loop_matrix():
     d = per_axis_amplifier_rig(full=False).model_dump(exclude_unset=True)
     d["gravity"], d["unbalance"] = False, []
-    m = Machine.from_dict(d)
-    dt, steps, offset = 2e-5, 400, 2e-5 - 1e-5j
-    sim = simulate(m, dt, steps, initial_offset=offset)
-    ref = sampled_matrix_positions(m, dt, steps, offset)
-    assert np.max(np.abs(sim.positions - ref)) < 1e-9 * np.max(np.abs(ref))
-    s = aa.eigenvalues(m, 600.0)
-    slow = s[(np.abs(s) < 3e3) & (s.imag > 1.0)]
-    d5 = SampledLoop(m, 5e-6).eigenvalues(600.0)
-    assert max(np.min(np.abs(d5 - w)) / abs(w) for w in slow) < 5e-3
+    assert_the_twin_follows_the_sampled_loop(Machine.from_dict(d))
 
 
 def test_an_amplifier_lag_on_one_axis_only_is_refused_by_the_continuous_analyses():
@@ -640,27 +637,7 @@ def test_a_sensor_given_per_axis_with_the_same_numbers_is_the_isotropic_model_bi
 
 @pytest.mark.parametrize("seal", [False, True], ids=["isotropic plant", "biased, seal"])
 def test_sensors_that_differ_in_x_and_y_match_the_real_xy_loop(seal):
-    m = per_axis_sensor_rig(i0_y=3.0 if seal else None, seal=seal)
-    for speed in (0.0, 9000 * RPM):
-        assert relative_error(aa.eigenvalues(m, speed),
-                              la.eigvals(real_xy_closed_loop(m, speed)[0])) < 1e-8
-    A = real_xy_closed_loop(m, 900.0)[0]
-    mags = sensitivities_match_the_real_loop(m, A, np.array([5.0, 200.0, 900.0, 1350.0]),
-                                             900.0)
-    assert np.max(np.abs(mags[0] - mags[1])) > 1e-2  # x and y differ
-    w = 1200.0
-    r = aa.unbalance_response(m, [w])
-    A, Bf, Cq, model = real_xy_closed_loop(m, w)
-    F = w**2 * unbalance_force(m, model)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", la.LinAlgWarning)
-        X = la.solve(1j * w * np.eye(A.shape[0]) - A, Bf @ np.concatenate([F, -1j * F]))
-    q = Cq @ X
-    n, t = model.n_dofs, model.translation_dofs
-    zp, zm = (q[:n][t] + 1j * q[n:][t]) / 2, (q[:n][t].conj() + 1j * q[n:][t].conj()) / 2
-    scale = np.abs(zp).max()
-    assert np.abs(r.forward[0] - zp).max() < 1e-8 * scale
-    assert np.abs(r.backward[0] - zm).max() < 1e-8 * scale
+    assert_the_real_xy_loop(per_axis_sensor_rig(i0_y=3.0 if seal else None, seal=seal))
 
 
 def test_the_twin_reads_each_axis_through_its_own_sensor():
@@ -682,17 +659,7 @@ def test_the_offline_twin_with_sensors_that_differ_follows_the_sampled_loop_matr
     if "laws" in case:
         d["magnetic_bearings"][0]["controller"] = {"x": {"pid": PID}, "y": {"pid": PID_Y}}
     d["gravity"], d["unbalance"] = False, []
-    m = Machine.from_dict(d)
-    dt, steps, offset = 2e-5, 400, 2e-5 - 1e-5j
-    sim = simulate(m, dt, steps, initial_offset=offset, input_delay_steps=delay)
-    ref = sampled_matrix_positions(m, dt, steps, offset, delay_steps=delay)
-    assert np.max(np.abs(sim.positions - ref)) < 1e-9 * np.max(np.abs(ref))
-    assert np.abs(ref[-1]).max() < 0.5 * np.abs(ref[0]).max()  # it levitates
-    if delay == 0:  # the continuous loop has no delay: the sampled loop tends to it
-        s = aa.eigenvalues(m, 600.0)
-        slow = s[(np.abs(s) < 3e3) & (s.imag > 1.0)]
-        d5 = SampledLoop(m, 5e-6).eigenvalues(600.0)
-        assert max(np.min(np.abs(d5 - w)) / abs(w) for w in slow) < 5e-3
+    assert_the_twin_follows_the_sampled_loop(Machine.from_dict(d), delay)
 
 
 def test_a_sensor_lag_on_one_axis_only_is_refused():
@@ -701,3 +668,46 @@ def test_a_sensor_lag_on_one_axis_only_is_refused():
         aa.eigenvalues(m, 0.0)
     with pytest.raises(MachineError, match="bearing A: its sensor has a lag on one axis only"):
         simulate(m, 2e-5, 10)
+
+
+def test_sensors_without_lag_that_differ_reach_the_currents_as_in_the_real_xy_loop():
+    """Sensors and amplifiers without lag, another sensor gain on y: the sensor's own
+    difference term (its D) reaches the amplifier input and the current at once."""
+    m = per_axis_sensor_rig(sensor_y={"gain": 1.3e4, "tau": 0.0}, i0_y=3.0)
+    d = m.model_dump(exclude_unset=True)
+    for b in d["magnetic_bearings"]:
+        b["sensor"]["x"]["tau"] = b["amplifier"]["tau"] = 0.0
+    m = Machine.from_dict(d)
+    assert np.abs(closed_loop(m, anisotropic=True).C_current_conj).max() > 0
+    assert_the_real_xy_loop(m)
+    w = 1200.0
+    r = aa.unbalance_response(m, [w])
+    _, _, X, reads = real_xy_unbalance(m, w)
+    ka = np.array([b.amplifier.gain for b in m.magnetic_bearings])
+    ix, iy = ka * (reads[0::2] @ X), ka * (reads[1::2] @ X)
+    ip, im = (ix + 1j * iy) / 2, (ix.conj() + 1j * iy.conj()) / 2
+    assert np.abs(r.current[0] - ip).max() < 1e-8 * np.abs(ip).max()
+    assert np.abs(r.current_backward[0] - im).max() < 1e-8 * np.abs(ip).max()
+    assert_the_twin_follows_the_sampled_loop(
+        Machine.from_dict({**d, "gravity": False, "unbalance": []}), delay=1)
+
+
+def test_a_machine_with_per_axis_sensors_is_named_by_the_views_and_checked_on_both_axes():
+    """The design views refuse it naming the sensors (they would drop the conj terms); the
+    sensitivity verdicts check both axes; the file reads back."""
+    from amb_analysis.sensitivity import sensitivity_axes
+    from amb_model.plant import anisotropic_parts
+
+    m = per_axis_sensor_rig(full=False)
+    paths = [f"magnetic_bearings[{j}].sensor" for j in (0, 1)]
+    assert anisotropic_parts(m) == paths and sensitivity_axes(m) == ("x", "y")
+    with pytest.raises(MachineError, match=r"^magnetic_bearings\[0\].sensor, "
+                                           r"magnetic_bearings\[1\].sensor: sensors, laws or "
+                                           "amplifiers that differ"):
+        aa.loop_transfer(m, "A", [10.0, 100.0])
+    with pytest.raises(MachineError, match=r"magnetic_bearings\[0\].sensor"):
+        aa.compliance(m, np.linspace(1.0, 100.0, 5))
+    amp = per_axis_amplifier_rig(full=False)
+    assert anisotropic_parts(amp) == [f"magnetic_bearings[{j}].amplifier" for j in (0, 1)]
+    for machine in (m, amp):
+        assert Machine.from_dict(machine.model_dump(exclude_unset=True)) == machine

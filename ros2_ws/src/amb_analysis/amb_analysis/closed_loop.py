@@ -26,10 +26,10 @@ import scipy.linalg as la
 from amb_controller.laws import first_order_lag
 from amb_controller.mimo import law_state_space, place_laws
 from amb_controller.transfer_function import StateSpace
-from amb_model.control_laws import Law, laws_on_axes, machine_laws
+from amb_model.control_laws import Law, machine_laws
 from amb_model.loads import static_force, unbalance_force
 from amb_model.machine import Machine, MachineError, MagneticBearing
-from amb_model.plant import ModalPlant, doubled, modal_plant
+from amb_model.plant import ModalPlant, anisotropic_loop_parts, doubled, modal_plant
 
 
 @dataclass(frozen=True)
@@ -99,15 +99,16 @@ class LawLoop:
 def machine_loops(machine: Machine, anisotropic: bool = False
                   ) -> tuple[list[BearingLoop], list[LawLoop]]:
     """The bearings' sensor and amplifier blocks, and the machine's laws, realised.
-    ``anisotropic``: the caller takes laws that differ in x and y (their terms in conj(q),
-    ``ClosedLoop.A_conj``); otherwise such a law is a MachineError naming it, so that no
+    ``anisotropic``: the caller takes sensors, laws and amplifiers that differ in x and y
+    (their terms in conj(q), ``ClosedLoop.A_conj``); otherwise such a part is a
+    MachineError naming it (``amb_model.plant.anisotropic_loop_parts``), so that no
     analysis drops those terms unnoticed."""
     laws = machine_laws(machine)
-    on_axes = [law.name for law in laws if law.on_axes]
-    if on_axes and not anisotropic:
+    parts = anisotropic_loop_parts(machine)
+    if parts and not anisotropic:
         raise MachineError(
-            f"{', '.join(laws_on_axes(machine))} (laws {on_axes}): laws that differ in x and "
-            "y (or mix them) need the model of q "
+            f"{', '.join(parts)}: sensors, laws or amplifiers that differ in x and y (or laws "
+            "that mix them) need the model of q "
             "and conj(q); aa.eigenvalues, campbell, eigen_loci, root_locus, "
             "unbalance_response, static_response, sensitivity, discrete_eigenvalues, the "
             "modal convergence study and the twin take it; the design views and studies and "

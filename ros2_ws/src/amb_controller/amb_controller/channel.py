@@ -6,6 +6,8 @@ Per bearing the settings are a plain dict (the node reads them from the machine 
     {"name": "A", "amp_gain": A/V, "amp_tau": s, "sensor_gain": V/m, "max_current": A | None,
      "pid": {...} | None, "tf": {...} | None}     # pid/tf: the bearing's own law, if any
 
+(``amp_gain``, ``amp_tau``, ``sensor_gain`` and ``max_current`` may be ``[x, y]`` pairs)
+
 and the laws, when given, are the plain settings of :mod:`amb_controller.mimo` (inputs and
 outputs as bearing indices; with ``"on": "axes"`` as axis indices ``2 j + a``, a law on
 real axis signals); without them each bearing runs its own ``pid``/``tf``.

@@ -165,11 +165,16 @@ def machine_laws(machine: Machine) -> tuple[Law, ...]:
 
 
 def laws_on_axes(machine: Machine) -> list[str]:
-    """Paths in the machine file of the laws that act on axis signals (differ in x and y,
-    or mix them): ``magnetic_bearings[j].controller`` per axis, ``controllers[i]``."""
+    """Paths in the machine file of what puts laws on axis signals (they differ in x and
+    y, mix them, or drive an amplifier that differs): ``magnetic_bearings[j].controller``
+    given per axis, ``magnetic_bearings[j].amplifier``, ``controllers[i]``."""
     twins = _twins(machine.controllers, _per_axis_amplifiers(machine))
     paired = set(twins) | set(twins.values())
-    return ([f"magnetic_bearings[{j}].controller" for j, b in enumerate(machine.magnetic_bearings)
+    def own(j: int, b) -> str:  # the law differs, or only the amplifier it drives does
+        x, y = b.axis_controllers
+        return f"magnetic_bearings[{j}].{'controller' if x != y else 'amplifier'}"
+
+    return ([own(j, b) for j, b in enumerate(machine.magnetic_bearings)
              if b.axis_controllers is not None and _own_on_axes(b)]
             + [f"controllers[{i}]" for i in range(len(machine.controllers)) if i not in paired])
 

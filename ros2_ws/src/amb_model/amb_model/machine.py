@@ -356,6 +356,12 @@ def _per_axis_form(value: Any, axes_type: type) -> str:
     return "~one"
 
 
+def _per_axis_pair(value: Any) -> tuple:
+    """(x, y) of a section given per axis (``{x: ..., y: ...}``), or (it, it)."""
+    return (value.x, value.y) if isinstance(value, (ActuatorAxes, LagAxes, ControllerAxes)) \
+        else (value, value)
+
+
 # one actuator for both axes, or one per axis (the "~" tags are left out of error paths)
 ActuatorField = Annotated[Union[Annotated[Actuator, Tag("~one")],  # noqa: UP007
                                 Annotated[ActuatorAxes, Tag("~axes")]],
@@ -572,8 +578,7 @@ class MagneticBearing(_Section):
     def axis_actuators(self) -> tuple[Actuator, Actuator]:
         """The actuator of the x axis and of the y axis (the same one unless given per
         axis)."""
-        a = self.actuator
-        return (a.x, a.y) if isinstance(a, ActuatorAxes) else (a, a)
+        return _per_axis_pair(self.actuator)
 
     @property
     def air_gap(self) -> float | None:
@@ -595,36 +600,29 @@ class MagneticBearing(_Section):
     @property
     def axis_sensors(self) -> tuple[Lag, Lag]:
         """The sensor of the x axis and of the y axis (the same one unless given per axis)."""
-        a = self.sensor
-        return (a.x, a.y) if isinstance(a, LagAxes) else (a, a)
+        return _per_axis_pair(self.sensor)
 
     @property
     def sensor_isotropic(self) -> bool:
         """The same sensor gain and lag in x and y."""
-        x, y = self.axis_sensors
-        return x == y
+        return self.axis_sensors[0] == self.axis_sensors[1]
 
     @property
     def axis_amplifiers(self) -> tuple[Lag, Lag]:
         """The amplifier of the x axis and of the y axis (the same one unless given per
         axis)."""
-        a = self.amplifier
-        return (a.x, a.y) if isinstance(a, LagAxes) else (a, a)
+        return _per_axis_pair(self.amplifier)
 
     @property
     def amplifier_isotropic(self) -> bool:
         """The same amplifier gain and lag in x and y."""
-        x, y = self.axis_amplifiers
-        return x == y
+        return self.axis_amplifiers[0] == self.axis_amplifiers[1]
 
     @property
     def axis_controllers(self) -> tuple[Controller, Controller] | None:
         """The bearing's own law of the x axis and of the y axis (the same one unless given
         per axis); None when entries of ``controllers`` drive it."""
-        c = self.controller
-        if c is None:
-            return None
-        return (c.x, c.y) if isinstance(c, ControllerAxes) else (c, c)
+        return None if self.controller is None else _per_axis_pair(self.controller)
 
     @property
     def axis_max_current(self) -> tuple[float | None, float | None]:

@@ -141,14 +141,27 @@ def anisotropic_plant_parts(machine: Machine) -> list[str]:
         if not b.actuator_isotropic]
 
 
-def anisotropic_parts(machine: Machine) -> list[str]:
-    """Paths of everything that differs in x and y: the plant's parts
-    (:func:`anisotropic_plant_parts`) and the laws that differ in x and y or mix them
-    (``amb_model.control_laws.laws_on_axes``). Empty: the machine is the same in every
-    direction (the complex-coordinate model holds it)."""
+def anisotropic_loop_parts(machine: Machine) -> list[str]:
+    """Paths of the loop's parts that differ in x and y: sensors, and what puts laws on
+    axis signals (``amb_model.control_laws.laws_on_axes``: laws that differ or mix the
+    planes, amplifiers that differ)."""
     from .control_laws import laws_on_axes
 
-    return anisotropic_plant_parts(machine) + laws_on_axes(machine)
+    laws = laws_on_axes(machine)
+    sensors = [f"magnetic_bearings[{i}].sensor" for i, b in enumerate(machine.magnetic_bearings)
+               if not b.sensor_isotropic]
+    amplifiers = [f"magnetic_bearings[{i}].amplifier"
+                  for i, b in enumerate(machine.magnetic_bearings)
+                  if not b.amplifier_isotropic and f"magnetic_bearings[{i}].amplifier" not in laws]
+    return sensors + laws + amplifiers
+
+
+def anisotropic_parts(machine: Machine) -> list[str]:
+    """Paths of everything that differs in x and y: the plant's parts
+    (:func:`anisotropic_plant_parts`) and the loop's (:func:`anisotropic_loop_parts`).
+    Empty: the machine is the same in every direction (the complex-coordinate model holds
+    it)."""
+    return anisotropic_plant_parts(machine) + anisotropic_loop_parts(machine)
 
 
 def modal_plant(machine: Machine, bearings: bool = True, anisotropic: bool = False
