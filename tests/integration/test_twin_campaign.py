@@ -51,6 +51,10 @@ def test_controller_sigkill_lockstep_waits_with_an_error_and_a_restart_resumes_l
         i_restart = len(b.currents)
         b.controller(name="controller2")
         b.wait(lambda: b.steps() >= k_wait + 300, what="300 steps after the restart")
+        # the probe records the new controller only once it has matched it, and discovery
+        # can outlast 300 steps on a loaded machine (a CI run recorded no answer at all)
+        b.wait(lambda: len(b.currents) > i_restart, what="an answer of the new controller "
+               "recorded by the probe")
         last = b.latest(cb.TWIN)
         assert last["unanswered_steps"] == "0" and int(last["missing"]) == 1
     finally:
