@@ -22,7 +22,11 @@ AXES = ["A.x", "A.y", "B.x", "B.y"]
 
 
 def _running(bench: cb.Bench, more: int, since_steps: int = 0):
-    return lambda: bench.steps() >= since_steps + more
+    """``more`` steps past ``since_steps``, and the probe has recorded samples and answers
+    of the nodes: it records a writer only once it has matched it, and discovery can
+    outlast hundreds of lockstep steps on a loaded machine."""
+    return lambda: (bench.steps() >= since_steps + more and bool(bench.samples)
+                    and bool(bench.answers))
 
 
 def test_controller_sigkill_lockstep_waits_with_an_error_and_a_restart_resumes_losing_nothing(tmp_path):  # noqa: E501
