@@ -124,3 +124,54 @@ def test_after_a_sigint_close_waits_until_the_context_is_shut_down(monkeypatch):
     assert node_main.settle_sigint(ctx) and ctx.calls == 6  # polled until ok() went False
     stuck = _Context(float("inf"))
     assert node_main.settle_sigint(stuck, timeout=0.05) is False and stuck.calls > 1  # bounded
+
+
+_TEARDOWN_SCRIPT = """
+import ctypes, sys, time
+import rclpy
+from amb_model import node_main
+
+node_main.TEARDOWN_TIMEOUT = 1.0
+
+def factory():
+    node = rclpy.create_node("teardown_bound")
+    node.run = lambda executor: None  # the node's work ends at once
+    if sys.argv[1] == "stuck":
+        # libc sleep through PyDLL: blocked in C with the GIL held, as in Fast DDS's livelock
+        node.destroy_node = lambda: ctypes.PyDLL(None).sleep(30)
+    return node
+
+node_main.run_node(factory)
+print("run_node returned", flush=True)
+time.sleep(2.0)  # past the bound: a watchdog left armed would end the process here
+"""
+
+
+@pytest.mark.parametrize("teardown", ["stuck", "clean"])
+def test_a_dds_teardown_that_hangs_ends_the_process_at_the_bound(tmp_path, teardown):
+    """Fast DDS 2.14 can livelock in destroy_node when peers leave at the same moment,
+    holding the GIL (seen here in a model stopped with its controller, gdb: the main
+    thread spinning in DomainParticipant::set_listener). The teardown is bounded: exit 1
+    with the stacks in the log within the bound, instead of a hang until SIGKILL; a clean
+    teardown disarms the bound and exits 0."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    src = Path(__file__).resolve().parents[2] / "ros2_ws" / "src"
+    env = {**os.environ, "HOME": str(tmp_path), "ROS_DOMAIN_ID": "94",
+           "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+           "PYTHONPATH": os.pathsep.join(str(p) for p in sorted(src.iterdir()) if p.is_dir())}
+    t0 = time.monotonic()
+    run = subprocess.run([sys.executable, "-c", _TEARDOWN_SCRIPT, teardown], env=env,
+                         cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    took = time.monotonic() - t0
+    if teardown == "stuck":
+        assert run.returncode == 1, run.stderr
+        assert "Timeout (0:00:01)!" in run.stderr and "teardown" in run.stderr
+        assert "run_node returned" not in run.stdout
+        assert took < 25  # the bound ended it, not the 30 s sleep
+    else:
+        assert run.returncode == 0, run.stderr
+        assert "run_node returned" in run.stdout and "Timeout" not in run.stderr

@@ -29,7 +29,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Header
 
 from amb_analysis.recorder_ack import SENSOR_QOS, RecorderAck
-from amb_model.node_main import wants_help
+from amb_model.node_main import teardown, wants_help
 from amb_model.node_parameters import Limit, declare, usage
 
 from .bag_file import TOPICS, BagFile, header_stamp_ns
@@ -127,9 +127,7 @@ def main(args=None) -> None:
     finally:
         node.close()
         executor.remove_node(node)
-        node.destroy_node()
-        executor.shutdown()
-        rclpy.try_shutdown()
+        teardown(node, executor)  # bounded: the bag is closed by now
 
 if __name__ == "__main__":
     main()

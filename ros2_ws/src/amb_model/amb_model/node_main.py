@@ -8,6 +8,16 @@ clean shutdown on Ctrl-C / SIGINT: ``close()`` if the node has one, ``destroy_no
 signal thread to finish with it (:func:`settle_sigint`): destroying a SIGINT guard
 condition while that thread triggers it was the nodes' rare SIGSEGV at stop.
 
+The DDS teardown is bounded (:data:`TEARDOWN_TIMEOUT`). Fast DDS 2.14 can livelock in
+``destroy_node`` when other participants leave at the same moment (seen here about once in
+ten runs of a model and a controller stopped together): ``DomainParticipant::set_listener``
+waits, spinning, for a discovery callback that waits on a lock of its own. The main thread
+is inside the C++ call with the GIL held, so no Python thread can act; faulthandler's
+watchdog (a C thread) can. Past the bound it writes every thread's stack to the log and
+ends the process with exit status 1. The node's own work is done by then: ``close()`` ran
+before the teardown, so what is lost is only the goodbye to the other participants (they
+drop it after its lease).
+
 Why SIGINT is tracked here: rclpy's signal handler shuts the context down
 asynchronously and then raises KeyboardInterrupt through Python's handler, wherever the
 main thread is. Landing inside a pybind11 call, it surfaces as another exception (e.g.
@@ -48,6 +58,7 @@ def stopping() -> bool:
 
 
 SIGINT_SETTLE = 2.0  # longest wait for rclpy's signal thread after a SIGINT [s]
+TEARDOWN_TIMEOUT = 5.0  # longest DDS teardown (destroy_node, shutdown) before exit 1 [s]
 
 
 def settle_sigint(context, timeout: float = SIGINT_SETTLE) -> bool:
@@ -71,6 +82,21 @@ def settle_sigint(context, timeout: float = SIGINT_SETTLE) -> bool:
             return False
         time.sleep(0.001)
     return True
+
+
+def teardown(node: Node | None, executor=None) -> None:
+    """The DDS teardown of a node whose work is done: ``executor.shutdown()`` (if given),
+    ``node.destroy_node()``, ``rclpy.try_shutdown()``, bounded by :data:`TEARDOWN_TIMEOUT`
+    (past it: every thread's stack to stderr, exit status 1; see the module docstring)."""
+    faulthandler.dump_traceback_later(TEARDOWN_TIMEOUT, exit=True)
+    try:
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+        faulthandler.cancel_dump_traceback_later()
 
 
 def _on_sigint(signum, frame) -> None:  # noqa: ANN001 - signal handler signature
@@ -167,6 +193,5 @@ def _run_node(factory: Callable[[], Node], args: list[str] | None) -> None:
                 close = getattr(node, "close", None)
                 if close is not None:
                     close()
-                node.destroy_node()
         finally:
-            rclpy.try_shutdown()
+            teardown(node)
