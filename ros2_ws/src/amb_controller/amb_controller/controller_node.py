@@ -319,21 +319,21 @@ class ControllerNode(Node):
         self._last_sample = time.monotonic()
         self._tripped = False
         y = self.gate.y
-        r = np.hypot(y[0::2], y[1::2])
-        np.maximum(self._peak, r, out=self._peak)
         u = bank.step(y)
         if not np.isfinite(u).all():  # cannot happen with finite laws; never send it
             self.gate.rejected["non_finite"] += 1
             return
-        if (np.abs(u) >= self._limit).any():
-            self._saturated += 1
-            self._saturated_total += 1
         out = self._msg
         out.header = msg.header
         self._effort_view[:] = u
         out.effort = self._effort
         self._answered_stamp = self.gate.last
         self._pub.publish(out)
+        # the bookkeeping after the answer is out (the model waits for it)
+        np.maximum(self._peak, np.hypot(y[0::2], y[1::2]), out=self._peak)
+        if (np.abs(u) >= self._limit).any():
+            self._saturated += 1
+            self._saturated_total += 1
 
     def _on_diagnostics(self, arr: DiagnosticArray) -> None:
         for st in arr.status:

@@ -214,6 +214,7 @@ class ModelNode(Node):
         qos = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
         self._pub = self.create_publisher(JointState, "/amb/sensors", qos)
         self._clock_pub = self.create_publisher(Clock, "/clock", 10)
+        self._clock_heard = False  # /clock has a subscriber (looked at every SERVICE_PERIOD)
         self._speed_pub = self.create_publisher(Float64, "/amb/speed", 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         # realtime needs the newest answer only: a backlog taken one per tick would keep
@@ -379,7 +380,7 @@ class ModelNode(Node):
         self._position_view[:] = y
         msg.position = self._position
         self._pub.publish(msg)
-        if self.p["mode"] == "lockstep":
+        if self._clock_heard and self.p["mode"] == "lockstep":  # a publish costs 20-100 us
             _stamp(ns, self._clock_msg.clock)
             self._clock_pub.publish(self._clock_msg)
         return True
@@ -429,6 +430,7 @@ class ModelNode(Node):
         now = time.monotonic()
         if now >= self._next_service:
             self._executor.spin_once(timeout_sec=0.0)
+            self._clock_heard = self._clock_pub.get_subscription_count() > 0
             self._next_service = now + SERVICE_PERIOD
 
     def run(self, executor) -> None:
@@ -440,33 +442,45 @@ class ModelNode(Node):
             if proto is not None and self._loop is not None:
                 self._realtime_slice()
                 continue
-            self._maybe_status()
             if proto is None or self.p["mode"] != "lockstep":
+                self._maybe_status()
                 executor.spin_once(timeout_sec=0.05)
                 continue
-            self._lockstep_pass(executor, proto)
+            self._lockstep_pass(executor, proto)  # with /diagnostics when due
 
     def _lockstep_pass(self, executor, proto: ModelProtocol) -> None:
-        """One pass of the lockstep loop. Whatever the protocol does next, the answers and
-        the recorder acks that have arrived are taken first (a few µs: a model stepping
-        without waiting, ``on_missing_current`` zero or hold with a silent controller,
-        still hears a controller that comes back), and the executor (services,
-        parameters, speed commands) is spun every SERVICE_PERIOD; then publish,
-        step, or wait for the answer on its own wait set."""
+        """One pass of the lockstep loop, one sample when the answers come: the protocol's
+        actions follow one another (step with the answer, publish the next sample), then
+        the housekeeping is done while the controller computes its answer (the recorder
+        acks that have arrived, /diagnostics when due, an executor spin every
+        SERVICE_PERIOD for services, parameters and speed commands), then the wait for
+        the answer on its own wait set (taking whatever answers have arrived: a model
+        stepping without waiting, ``on_missing_current`` zero or hold with a silent
+        controller, still hears a controller that comes back), or a spin when the
+        protocol waits for something else. The graph (who listens) is asked only before
+        the start."""
+        action, wait = "idle", 0.0
+        for _ in range(3):  # at most step, publish, and what comes next
+            action, wait = proto.next_action(proto.started or self._lockstep_ready())
+            if action == "step":
+                self._step(proto.take())
+                continue
+            if action in ("publish", "republish"):
+                if self._publish_sample():
+                    continue
+                if action == "publish":
+                    proto.out = False
+                return
+            break
         for msg in self._acks.take_all():
             self._on_ack(msg)
-        self._poll_answers()
+        self._maybe_status()
         self._spin_now_and_then()
-        action, wait = proto.next_action(self._lockstep_ready())
-        if action == "step":
-            self._step(proto.take())
-        elif action in ("publish", "republish"):
-            if not self._publish_sample() and action == "publish":
-                proto.out = False
-        elif proto.started and proto.out and not proto.answered:
-            self._wait_answers(max(0.0, min(wait, float(self.p["status_period"]),
-                                            self._next_service - time.monotonic())))
-        else:
+        if proto.started and proto.out:
+            if not proto.answered:  # (the spin may have taken the answer: step it next)
+                self._wait_answers(max(0.0, min(wait, float(self.p["status_period"]),
+                                                self._next_service - time.monotonic())))
+        elif action != "step":
             executor.spin_once(timeout_sec=min(wait, float(self.p["status_period"])))
 
     def _maybe_status(self) -> None:
