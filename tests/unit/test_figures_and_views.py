@@ -188,6 +188,39 @@ def test_the_sensitivity_curve_is_drawn_through_its_refined_peak():
     assert g is f and d is db
 
 
+@pytest.mark.parametrize("where", ["low", "high"])
+def test_the_sensitivity_labels_stay_in_the_figure_and_clear_of_each_other(results, where):
+    """The zone names sit on a right-hand axis inside the layout; the peak's label goes on
+    the side of the peak with room for it (left of a peak in the right part), inside the
+    axes, over no zone name (it used to run past the right spine into them)."""
+    import dataclasses
+
+    from amb_analysis.figures import sensitivity_figure
+
+    r = results["sensitivity"]
+    f = r.frequencies_hz
+    k = 3 if where == "low" else len(f) - 4
+    r = dataclasses.replace(r, S=np.where(np.arange(len(f)) == k, 3.0, r.S),
+                            peak=3.0, peak_frequency_hz=float(f[k]))
+    fig = sensitivity_figure(r)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    ax = fig.axes[0]
+    zones = [t for a in ax.child_axes for t in a.get_yticklabels() if t.get_text()]
+    assert [t.get_text() for t in zones] == ["zone A", "zone B", "zone C", "zone D"]
+    (label,) = [c for c in ax.get_children() if type(c).__name__ == "Annotation"]
+    box = label.get_window_extent(renderer)
+    page = fig.bbox
+    for t in [*zones, label]:
+        b = t.get_window_extent(renderer)
+        assert page.x0 <= b.x0 and b.x1 <= page.x1 and page.y0 <= b.y0 and b.y1 <= page.y1
+    inside = ax.get_window_extent(renderer)
+    assert inside.x0 <= box.x0 and box.x1 <= inside.x1, (where, box, inside)
+    assert not any(box.overlaps(t.get_window_extent(renderer)) for t in zones)
+    peak_x = ax.transData.transform((r.peak_frequency_hz, 0.0))[0]
+    assert (box.x1 < peak_x) if where == "high" else (box.x0 > peak_x)
+
+
 def test_global_recording_is_used_when_none_is_given(results, home):
     import rerun as rr
 

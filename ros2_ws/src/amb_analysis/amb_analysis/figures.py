@@ -529,10 +529,17 @@ def plot_static_response(result, path: str | Path) -> Path:
 
 
 def plot_sensitivity(result, path: str | Path) -> Path:
-    """|S| in dB against frequency (log), ISO 14839-3 zones shaded, peak marked. The peak
-    is refined between grid points, so the curve is drawn through it: a sharp resonance
-    the grid steps over still reaches its marker. For an unstable loop the zones are not
-    drawn and the figure says UNSTABLE: its |S| is no stability margin."""
+    """|S| in dB against frequency (log), ISO 14839-3 zones shaded, peak marked
+    (:func:`sensitivity_figure`), saved to ``path``."""
+    return _save(sensitivity_figure(result), path)
+
+
+def sensitivity_figure(result) -> Figure:
+    """|S| in dB against frequency (log), ISO 14839-3 zones shaded and named on the right,
+    peak marked and labelled on the side with room for it. The peak is refined between
+    grid points, so the curve is drawn through it: a sharp resonance the grid steps over
+    still reaches its marker. For an unstable loop the zones are not drawn and the figure
+    says UNSTABLE: its |S| is no stability margin."""
     f, db = with_peak(result.frequencies_hz, result.magnitude_db, result.peak_frequency_hz,
                       20 * np.log10(result.peak))
     fig, axes = _figure(8.0, 4.8)
@@ -542,14 +549,15 @@ def plot_sensitivity(result, path: str | Path) -> Path:
     bottom = min(float(db.min()), -20.0) - 3.0
     stable = result.zone != UNSTABLE
     edges = [bottom] + [20 * np.log10(lim) for lim, _ in SENSITIVITY_ZONES] + [top]
-    for (lo, hi), letter in zip(zip(edges[:-1], edges[1:], strict=True), "ABCD",
-                                strict=True):
-        if not stable:
-            break
-        ax.axhspan(lo, hi, color=_ZONE_COLOURS[letter], zorder=0)
-        ax.text(1.005, (max(lo, bottom) + hi) / 2 if letter == "A" else (lo + hi) / 2,
-                f"zone {letter}", transform=ax.get_yaxis_transform(), fontsize=8,
-                va="center", ha="left")
+    if stable:
+        for (lo, hi), letter in zip(zip(edges[:-1], edges[1:], strict=True), "ABCD",
+                                    strict=True):
+            ax.axhspan(lo, hi, color=_ZONE_COLOURS[letter], zorder=0)
+        # the zone names as ticks of a right-hand axis: inside the layout, never clipped
+        zones = ax.secondary_yaxis("right")
+        zones.set_yticks([(lo + hi) / 2 for lo, hi in zip(edges[:-1], edges[1:], strict=True)],
+                         [f"zone {letter}" for letter in "ABCD"])
+        zones.tick_params(length=0, labelsize=8)
     if not stable:
         ax.set_facecolor("#f9d0d0")
         ax.text(0.5, 0.05, f"UNSTABLE LOOP (least decay {result.least_decay:.3g} 1/s): "
@@ -558,8 +566,11 @@ def plot_sensitivity(result, path: str | Path) -> Path:
     ax.semilogx(f, db, color="#1f77b4", linewidth=1.6, label="|S|")
     ax.plot(result.peak_frequency_hz, peak_db, "o", color="#d62728", markersize=7)
     zone = f"zone {result.zone}" if stable else "unstable loop"
+    # the label on the side of the peak with room for it, inside the axes
+    left = np.log(result.peak_frequency_hz / f[0]) > 0.6 * np.log(f[-1] / f[0])
     ax.annotate(f"peak {result.peak:.2f} ({peak_db:.1f} dB)\nat {result.peak_frequency_hz:.0f} Hz,"
-                f" {zone}", (result.peak_frequency_hz, peak_db), xytext=(14, -34),
+                f" {zone}", (result.peak_frequency_hz, peak_db),
+                xytext=(-14 if left else 14, -34), ha="right" if left else "left",
                 textcoords="offset points", fontsize=8, color="#d62728",
                 arrowprops={"arrowstyle": "-", "color": "#d62728", "linewidth": 0.8})
     ax.set_ylim(bottom, top)
@@ -570,7 +581,7 @@ def plot_sensitivity(result, path: str | Path) -> Path:
                  f"{result.machine_name} at {result.speed * RPM_PER_RAD_S:.0f} rpm "
                  f"(ISO 14839-3: A < 9.5 dB, B < 12 dB, C < 14 dB)", fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
-    return _save(fig, path)
+    return fig
 
 
 def plot_api617(audit, path: str | Path) -> Path:
