@@ -259,3 +259,21 @@ def test_round_off_of_undamped_modes_is_marginal_not_unstable():
     # the paper motor's instability: growth 0.098 1/s at |s| = 2 pi 1811 Hz
     assert growing(0.098 + 2j * np.pi * 1811)
     assert growing(1e-6 + 0j)  # a slowly growing real pole
+
+
+def test_a_lightly_damped_mode_never_reads_as_undamped(rig):
+    """The rig's 2354 Hz mode at rest decays at 4.28 1/s: zeta = 2.9e-4, shown as 0.000
+    (undamped) before. Tables, report and figure labels show two significant digits
+    below 0.01, three decimals above, and an unstable mode's sign."""
+    from amb_analysis.tables import damping_text, mode_table
+
+    assert [damping_text(z) for z in (0.178, 0.01, 0.0029, 0.00029, -0.0012, 0.0)] == \
+        ["0.178", "0.010", "0.0029", "0.00029", "-0.0012", "0.000"]
+    rows = aa.campbell(rig, [0.0]).mode_table(0)
+    light = [r for r in rows if 0 < r["damping_ratio"] < 0.001]
+    assert light, "the rig has a mode below zeta 0.001 at rest"
+    text = mode_table(rows)
+    for r in light:
+        shown = damping_text(r["damping_ratio"])
+        assert float(shown) > 0 and abs(float(shown) / r["damping_ratio"] - 1) < 0.05
+        assert shown in text

@@ -21,6 +21,7 @@ from matplotlib.lines import Line2D
 
 from .iso14839 import SENSITIVITY_ZONES, UNSTABLE
 from .sensitivity import with_peak
+from .tables import damping_text
 from .units import RPM_PER_RAD_S
 
 DPI = 150
@@ -200,7 +201,7 @@ def campbell_figure(result, max_whirl_hz: float | None = None) -> Figure:
                     textcoords="offset points", fontsize=8, color="#d62728",
                     fontweight="bold")
         handles.append(mk)
-        labels.append(f"{n}: {c:.0f} rpm, mode {r['mode']}, ζ {r['damping_ratio']:.3f}")
+        labels.append(f"{n}: {c:.0f} rpm, mode {r['mode']}, ζ {damping_text(r['damping_ratio'])}")
     from .campbell import CRITICAL_DAMPING_RATIO
 
     skipped = len(crossings) - len(crit)

@@ -34,7 +34,7 @@ from .campbell import CRITICAL_DAMPING_RATIO, Campbell, campbell, eigen_loci
 from .iso14839 import UNSTABLE
 from .response import UnbalanceResponse, unbalance_response
 from .sensitivity import Sensitivity, sensitivity, sensitivity_axes
-from .tables import critical_speed_lines, stability_verdict
+from .tables import critical_speed_lines, damping_text, stability_verdict
 from .units import RPM, RPM_PER_RAD_S
 
 N_EIGEN_SPEEDS = 61
@@ -258,7 +258,7 @@ def render_html(rep: DesignReport) -> str:
               f"<p>{html.escape(critical_speed_lines(c))}</p>",
               _table_html(["mode", "kind", "whirl [Hz]", "decay [1/s]", "damping ratio"],
                           [[r["mode"], r["kind"], f"{r['whirl_hz']:.1f}", f"{r['decay']:.4g}",
-                            f"{r['damping_ratio']:.3f}"] for r in c.mode_table(0)
+                            damping_text(r['damping_ratio'])] for r in c.mode_table(0)
                            if "controller" not in r["kind"]][:12]),
               "<p>Closed-loop mechanical modes at rest (controller modes left out). "
               f"Critical speeds are 1x crossings of modes with damping ratio below "
@@ -286,7 +286,7 @@ def render_html(rep: DesignReport) -> str:
                   _table_html(["critical speed [rpm]", "mode", "ζ", "AF", "side",
                                "margin [%]", "required [%]", "verdict"],
                               [[f"{r['speed_rpm']:.0f}", r["mode"],
-                                f"{r['damping_ratio']:.3f}",
+                                damping_text(r['damping_ratio']),
                                 _fmt(r["amplification_factor"], ".2f"), r["side"],
                                 f"{r['separation_margin_pct']:.1f}",
                                 f"{r['required_margin_pct']:.1f}", r["verdict"]]

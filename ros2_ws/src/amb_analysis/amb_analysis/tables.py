@@ -10,6 +10,12 @@ from .campbell import CRITICAL_DAMPING_RATIO
 from .units import RPM_PER_RAD_S
 
 
+def damping_text(zeta: float) -> str:
+    """A damping ratio as a table shows it: three decimals, or two significant digits
+    below 0.01 (a lightly damped mode at 2.9e-4 must not read as 0.000, undamped)."""
+    return f"{zeta:.3f}" if abs(zeta) >= 0.01 or zeta == 0 else f"{zeta:.2g}"
+
+
 def table(rows: list[list], header: list[str]) -> str:
     """Columns padded to width; numeric columns right-aligned."""
     cells = [header] + [[str(c) for c in r] for r in rows]
@@ -34,7 +40,7 @@ def mode_table(rows: list[dict]) -> str:
     return table(
         [[r["mode"], r["kind"], f"{round(r['whirl_hz'], 1) + 0.0:.1f}",
           f"{round(r['whirl_rpm']) + 0.0:.0f}",
-          f"{r['decay']:.4g}", f"{r['damping_ratio']:.3f}"] for r in rows],
+          f"{r['decay']:.4g}", damping_text(r["damping_ratio"])] for r in rows],
         ["mode", "kind", "whirl [Hz]", "whirl [rpm]", "decay [1/s]", "damping [-]"],
     )
 
@@ -72,7 +78,7 @@ def critical_speed_lines(result) -> str:
             f"{CRITICAL_DAMPING_RATIO:g}) not critical" if left_out else "")
     if not crit:
         return f"Critical speeds ({rule}): none in the sweep{tail}"
-    parts = [f"{r['speed_rpm']:.0f} rpm (mode {r['mode']}, zeta {r['damping_ratio']:.3f})"
+    parts = [f"{r['speed_rpm']:.0f} rpm (mode {r['mode']}, zeta {damping_text(r['damping_ratio'])})"
              for r in crit]
     return f"Critical speeds ({rule}): " + ", ".join(parts) + tail
 
