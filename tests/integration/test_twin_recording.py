@@ -88,10 +88,12 @@ def test_bag_recorder_bag_equals_the_offline_simulation_sample_for_sample(tmp_pa
             "/amb/recorder_ack"} <= set(got), set(got)
     ks = [round(_ns(m.header.stamp) / DT_NS) for _, m in got["/amb/sensors"]]
     assert ks == list(range(n)), "every sample once, in order (the handshake repeats dropped)"
-    # /clock goes out while it has a reader (the bag): the sample times, in order, to the end
+    # /clock goes out while it has a reader (the bag): the sample times, in order (a
+    # republished handshake sample repeats its time), to the last sample
     clock = [_ns(m.clock) for _, m in got["/clock"]]
-    assert all(c % DT_NS == 0 for c in clock) and clock == sorted(set(clock)), clock[:20]
-    assert clock[-1] == (n - 1) * DT_NS and len(clock) >= n // 2, (len(clock), clock[-1])
+    times = sorted(set(clock))
+    assert clock == sorted(clock) and all(c % DT_NS == 0 for c in times), clock[:20]
+    assert times[-1] == (n - 1) * DT_NS and len(times) >= n // 2, (len(times), times[-1])
     first = {}
     for _, m in got["/amb/currents"]:  # the controller answers each handshake repeat again
         first.setdefault(round(_ns(m.header.stamp) / DT_NS), np.asarray(m.effort))

@@ -267,8 +267,9 @@ def test_a_lightly_damped_mode_never_reads_as_undamped(rig):
     below 0.01, three decimals above, and an unstable mode's sign."""
     from amb_analysis.tables import damping_text, mode_table
 
-    assert [damping_text(z) for z in (0.178, 0.01, 0.0029, 0.00029, -0.0012, 0.0)] == \
-        ["0.178", "0.010", "0.0029", "0.00029", "-0.0012", "0.000"]
+    assert [damping_text(z) for z in (0.178, 0.01, 0.0029, 0.00029, -0.0012, 0.0, -6e-15,
+                                      2e-9)] == \
+        ["0.178", "0.010", "0.0029", "0.00029", "-0.0012", "0.000", "0.000", "2e-09"]
     rows = aa.campbell(rig, [0.0]).mode_table(0)
     light = [r for r in rows if 0 < r["damping_ratio"] < 0.001]
     assert light, "the rig has a mode below zeta 0.001 at rest"

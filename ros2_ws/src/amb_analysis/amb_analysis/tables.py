@@ -7,13 +7,18 @@ from __future__ import annotations
 import numpy as np
 
 from .campbell import CRITICAL_DAMPING_RATIO
+from .stability import MARGINAL
 from .units import RPM_PER_RAD_S
 
 
 def damping_text(zeta: float) -> str:
     """A damping ratio as a table shows it: three decimals, or two significant digits
-    below 0.01 (a lightly damped mode at 2.9e-4 must not read as 0.000, undamped)."""
-    return f"{zeta:.3f}" if abs(zeta) >= 0.01 or zeta == 0 else f"{zeta:.2g}"
+    below 0.01 (a lightly damped mode at 2.9e-4 must not read as 0.000, undamped);
+    within the stability verdict's round-off (``|zeta| <= MARGINAL``) it is 0.000,
+    marginal, as the verdict says (not -6e-15, which would read as unstable)."""
+    if abs(zeta) <= MARGINAL:
+        return "0.000"
+    return f"{zeta:.3f}" if abs(zeta) >= 0.01 else f"{zeta:.2g}"
 
 
 def table(rows: list[list], header: list[str]) -> str:

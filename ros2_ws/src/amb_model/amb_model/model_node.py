@@ -2,7 +2,8 @@
 service. The physics is in the core; this module only moves numbers in and out.
 
 Topics: publishes ``/amb/sensors`` (JointState, position = measured displacement [m]),
-``/amb/speed`` (Float64, rad/s), ``/diagnostics``, ``/clock`` (lockstep); subscribes
+``/amb/speed`` (Float64, rad/s), ``/diagnostics``, ``/clock`` (lockstep, while it has a
+reader); subscribes
 ``/amb/currents`` (JointState, effort = control current [A], stamp = sample answered)
 and ``/amb/speed_command`` (Float64, rad/s). Service ``~/reset`` (std_srvs/Trigger).
 
@@ -399,6 +400,9 @@ class ModelNode(Node):
             self.get_logger().error(f"FAULT: {text}; publishing stopped until ~/reset")
 
     def _lockstep_ready(self) -> bool:
+        """The start condition (asked until the start): enough readers of the samples and a
+        writer of the currents; /clock's readers are looked at too, for the first sample."""
+        self._clock_heard = self._clock_pub.get_subscription_count() > 0
         return (self._pub.get_subscription_count() >= self.p["min_subscribers"]
                 and self._currents_sub.get_publisher_count() > 0)
 
@@ -457,8 +461,8 @@ class ModelNode(Node):
         the answer on its own wait set (taking whatever answers have arrived: a model
         stepping without waiting, ``on_missing_current`` zero or hold with a silent
         controller, still hears a controller that comes back), or a spin when the
-        protocol waits for something else. The graph (who listens) is asked only before
-        the start."""
+        protocol waits for something else (fault, done, the handshake, the recorders).
+        The start condition (:meth:`_lockstep_ready`) is asked only before the start."""
         action, wait = "idle", 0.0
         for _ in range(3):  # at most step, publish, and what comes next
             action, wait = proto.next_action(proto.started or self._lockstep_ready())
@@ -476,7 +480,7 @@ class ModelNode(Node):
             self._on_ack(msg)
         self._maybe_status()
         self._spin_now_and_then()
-        if proto.started and proto.out:
+        if action == "wait" and proto.started and proto.out:
             if not proto.answered:  # (the spin may have taken the answer: step it next)
                 self._wait_answers(max(0.0, min(wait, float(self.p["status_period"]),
                                                 self._next_service - time.monotonic())))

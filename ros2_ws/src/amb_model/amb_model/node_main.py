@@ -95,8 +95,10 @@ def teardown(node: Node | None, executor=None) -> None:
         if node is not None:
             node.destroy_node()
     finally:
-        rclpy.try_shutdown()
-        faulthandler.cancel_dump_traceback_later()
+        try:
+            rclpy.try_shutdown()
+        finally:
+            faulthandler.cancel_dump_traceback_later()
 
 
 def _on_sigint(signum, frame) -> None:  # noqa: ANN001 - signal handler signature
