@@ -7,9 +7,14 @@ stored as it came), reliable and keep-all. On ``/amb/sensors`` it is a recorder 
 recorder-ack protocol: repeated stamps (the lockstep handshake repeats sample 0) are not
 stored, gaps are counted by stamp, the newest stored stamp is acknowledged.
 
-On SIGINT or SIGTERM it stops taking new work, keeps reading until nothing has arrived
+On SIGINT or SIGTERM it stops taking new work, keeps reading until the answers
+(``/amb/currents``) have caught up with the samples stored by then and nothing has arrived
 for :data:`DRAIN_QUIET` s (at most :data:`DRAIN_MAX` s), then closes the bag (MCAP
-summary and ``metadata.yaml``): a stop loses nothing that was already on its way.
+summary and ``metadata.yaml``): a stop loses nothing that was already on its way. (A
+datagram lost on the way holds back everything after it from that writer until the
+writer repeats it, which can take seconds: a CI run closed a bag with the answers stuck
+at sample 368 of 800 while the samples, repaired, were all in. Bring-up stops the
+recorders first, so the writers are still there to repeat it.)
 """
 
 from __future__ import annotations
@@ -45,7 +50,7 @@ MESSAGE_CLASSES = {"sensor_msgs/msg/JointState": JointState, "std_msgs/msg/Float
 # every parameter shapes what is built at start: read-only (amb_model.node_parameters)
 LIMITS = {name: Limit(read_only=True) for name in PARAMETERS}
 DRAIN_QUIET = 0.3  # s without a message before the bag is closed on a stop
-DRAIN_MAX = 5.0  # s at most spent draining
+DRAIN_MAX = 5.0  # s at most spent draining (Fast DDS repeats a lost sample within ~3 s)
 
 
 class BagRecorder(Node):
@@ -57,11 +62,14 @@ class BagRecorder(Node):
             raise SystemExit(1)
         self.bag = BagFile(p["output"])
         self.t_last = time.monotonic()
+        self.newest_sample_ns = -1  # newest stored /amb/sensors stamp
+        self.newest_answer_ns = -1  # newest /amb/currents stamp
         self.malformed = 0
         subs = {}
         for topic, msgtype in TOPICS.items():
             cls = MESSAGE_CLASSES[msgtype]
-            cb = self._on_sample if topic == "/amb/sensors" else self._writer_for(topic)
+            cb = {"/amb/sensors": self._on_sample, "/amb/currents": self._on_answer}.get(
+                topic) or self._writer_for(topic)
             subs[topic] = self.create_subscription(cls, topic, cb, SENSOR_QOS, raw=True)
         # the answers too: the first sample is taken once the controller's writer matched
         answers = subs["/amb/currents"]
@@ -75,6 +83,19 @@ class BagRecorder(Node):
             self.bag.write(topic, time.time_ns(), data)
         return write
 
+    def _on_answer(self, data: bytes) -> None:
+        self.t_last = time.monotonic()
+        try:
+            self.newest_answer_ns = max(self.newest_answer_ns, header_stamp_ns(data))
+        except ValueError:
+            pass  # stored as it came all the same
+        self.bag.write("/amb/currents", time.time_ns(), data)
+
+    def answers_behind(self, sample_ns: int) -> bool:
+        """True while the newest answer is older than the sample stamped ``sample_ns``
+        [ns] (a twin with answers: a sample was stored and an answer was heard)."""
+        return self.newest_answer_ns >= 0 and self.newest_answer_ns < sample_ns
+
     def _on_sample(self, data: bytes) -> None:
         self.t_last = time.monotonic()
         try:
@@ -85,6 +106,7 @@ class BagRecorder(Node):
         if not self.recorder.offer_ns(stamp):  # the handshake's repeats of sample 0
             return
         self.bag.write("/amb/sensors", time.time_ns(), data)
+        self.newest_sample_ns = max(self.newest_sample_ns, stamp)
         self.recorder.stored()
 
     def close(self) -> None:
@@ -121,8 +143,10 @@ def main(args=None) -> None:
         while not stop and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
         t_stop = time.monotonic()  # drain what is on its way, then close
-        while rclpy.ok() and time.monotonic() - t_stop < DRAIN_MAX \
-                and time.monotonic() - max(node.t_last, t_stop) < DRAIN_QUIET:
+        target = node.newest_sample_ns  # the answers to the samples stored by now
+        while rclpy.ok() and time.monotonic() - t_stop < DRAIN_MAX and (
+                node.answers_behind(target)
+                or time.monotonic() - max(node.t_last, t_stop) < DRAIN_QUIET):
             executor.spin_once(timeout_sec=0.05)
     finally:
         node.close()

@@ -184,13 +184,26 @@ def first_exited(nodes: Iterable[NodeProcess]) -> NodeProcess | None:
     return next((n for n in nodes if not n.alive()), None)
 
 
+RECORDERS = ("viewer", "bag")  # nodes that drain what is on its way when stopped
+
+
 def stop_nodes(nodes: Iterable[NodeProcess], timeout: float = 10.0,
-               say=None) -> dict[str, int | None]:
-    """SIGINT to every live node at once, wait up to ``timeout`` s for them all, then
-    SIGUSR1 and SIGKILL what is left. Returns the exit code per node name."""
+               say=None, first: Iterable[str] = RECORDERS) -> dict[str, int | None]:
+    """SIGINT to the live nodes named in ``first`` (the recorders), wait for them, then
+    SIGINT to every other live node at once; wait up to ``timeout`` s in all, then
+    SIGUSR1 and SIGKILL what is left. Returns the exit code per node name.
+
+    The recorders go first so that the writers are still there while they drain: a
+    reliable sample lost on the way is repeated by its writer (within seconds), and
+    everything after it waits for that; a writer stopped at the same moment never
+    repeats it."""
     say = say or (lambda text: print(text, file=sys.stderr, flush=True))
     nodes = list(nodes)
-    for n in nodes:
-        n.signal(signal.SIGINT)
+    first = set(first)
     deadline = time.monotonic() + timeout
-    return {n.name: n.finish(deadline, say) for n in nodes}
+    codes = {}
+    for wave in ([n for n in nodes if n.name in first], [n for n in nodes if n.name not in first]):
+        for n in wave:
+            n.signal(signal.SIGINT)
+        codes |= {n.name: n.finish(deadline, say) for n in wave}
+    return {n.name: codes[n.name] for n in nodes}
