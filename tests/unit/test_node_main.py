@@ -175,3 +175,41 @@ def test_a_dds_teardown_that_hangs_ends_the_process_at_the_bound(tmp_path, teard
     else:
         assert run.returncode == 0, run.stderr
         assert "run_node returned" in run.stdout and "Timeout" not in run.stderr
+
+
+_INTERRUPT_SCRIPT = """
+import sys
+import rclpy
+from amb_model import node_main
+
+def factory():
+    # a SIGINT that lands in code run by exec of a string (dataclasses build their methods
+    # so while modules import): the KeyboardInterrupt leaves that code, run_node handles it
+    exec("raise KeyboardInterrupt")
+
+if sys.argv[1] == "unhandled-flag":
+    node_main.forget_handled_interrupt = lambda: None  # what run_node did before
+node_main.run_node(factory)
+print("run_node returned", flush=True)
+"""
+
+
+@pytest.mark.parametrize("variant", ["node", "unhandled-flag"])
+def test_a_sigint_handled_during_the_start_ends_the_process_with_0(tmp_path, variant):
+    """CPython ends a process by SIGINT (exit -2) after a KeyboardInterrupt passed out of
+    an exec of a string, handled or not; seen in CI as a model exiting -2 when stopped in
+    its start-up. run_node clears that flag after the stop was handled: exit 0 (and -2
+    without it, which shows the test reaches the flag)."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    src = Path(__file__).resolve().parents[2] / "ros2_ws" / "src"
+    env = {**os.environ, "HOME": str(tmp_path), "ROS_DOMAIN_ID": "95",
+           "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+           "PYTHONPATH": os.pathsep.join(str(p) for p in sorted(src.iterdir()) if p.is_dir())}
+    run = subprocess.run([sys.executable, "-c", _INTERRUPT_SCRIPT, variant], env=env,
+                         cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert "run_node returned" in run.stdout, run.stderr
+    assert run.returncode == (0 if variant == "node" else -2), (run.returncode, run.stderr)

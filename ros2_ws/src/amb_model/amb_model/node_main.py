@@ -4,9 +4,10 @@
 AMB_EXECUTOR=events; the multi-threaded one stalls here), spin with ``spin_once`` (or
 the node's own ``run(executor)`` loop, as the model and the controller have), then a
 clean shutdown on Ctrl-C / SIGINT: ``close()`` if the node has one, ``destroy_node()``,
-``rclpy.try_shutdown()``, exit status 0. After a SIGINT, ``close()`` waits for rclpy's
-signal thread to finish with it (:func:`settle_sigint`): destroying a SIGINT guard
-condition while that thread triggers it was the nodes' rare SIGSEGV at stop.
+``rclpy.try_shutdown()``, exit status 0 (:func:`forget_handled_interrupt`). After a
+SIGINT, ``close()`` waits for rclpy's signal thread to finish with it
+(:func:`settle_sigint`): destroying a SIGINT guard condition while that thread triggers
+it was the nodes' rare SIGSEGV at stop.
 
 The DDS teardown is bounded (:data:`TEARDOWN_TIMEOUT`). Fast DDS 2.14 can livelock in
 ``destroy_node`` when other participants leave at the same moment (seen here about once in
@@ -160,6 +161,20 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None,
         _run_node(factory, args)
     except KeyboardInterrupt:
         pass
+    forget_handled_interrupt()
+
+
+def forget_handled_interrupt() -> None:
+    """Make a handled SIGINT end the process with status 0, as it should.
+
+    CPython (3.11 here) notes a KeyboardInterrupt that leaves the code of an ``exec``
+    of a string in a process-wide flag, and a process that then exits normally is ended
+    by SIGINT (exit status -2), however the interrupt was handled. dataclasses build
+    their methods with such ``exec`` calls, about 800 while a node's modules import: a
+    SIGINT in the start-up landed in one about 1 time in 20 here (6 of 125 model starts;
+    a CI failure of the clean shutdown test). Each ``exec`` of a string clears the flag
+    before it runs, so one more, after the stop was handled, clears it."""
+    exec("None")  # the flag is cleared by any exec of a string (see above)
 
 
 def _run_node(factory: Callable[[], Node], args: list[str] | None) -> None:
