@@ -78,8 +78,8 @@ def test_bag_recorder_bag_equals_the_offline_simulation_sample_for_sample(tmp_pa
                          f"the bag recorder's ack of sample {n - 1}", watch=(model, bag, ctrl))
     except (TimeoutError, RuntimeError) as exc:
         raise _fail(exc, model, ctrl, bag) from None
-    finally:  # the writers first: the recorder drains what is on its way, then closes
-        codes = [p.stop() for p in (model, ctrl) if p] + [bag.stop()]
+    finally:  # the recorder first: it drains while the writers can still repeat a loss
+        codes = [bag.stop()] + [p.stop() for p in (model, ctrl) if p]
         probe.close()
     assert codes == [0, 0, 0], (model.output(), ctrl.output(), bag.output())
 

@@ -7,8 +7,9 @@ stored as it came), reliable and keep-all. On ``/amb/sensors`` it is a recorder 
 recorder-ack protocol: repeated stamps (the lockstep handshake repeats sample 0) are not
 stored, gaps are counted by stamp, the newest stored stamp is acknowledged.
 
-On SIGINT or SIGTERM it stops taking new work, keeps reading until the answers
-(``/amb/currents``) have caught up with the samples stored by then and nothing has arrived
+On SIGINT or SIGTERM it stops taking new work (samples newer than the newest stored are
+neither stored nor acknowledged), keeps reading until the answers (``/amb/currents``) have
+caught up with the samples stored by then and no sample or answer up to them has arrived
 for :data:`DRAIN_QUIET` s (at most :data:`DRAIN_MAX` s), then closes the bag (MCAP
 summary and ``metadata.yaml``): a stop loses nothing that was already on its way. (A
 datagram lost on the way holds back everything after it from that writer until the
@@ -61,9 +62,10 @@ class BagRecorder(Node):
             self.get_logger().error(f"refused: {problems[0]}")
             raise SystemExit(1)
         self.bag = BagFile(p["output"])
-        self.t_last = time.monotonic()
+        self.t_data = time.monotonic()  # the last sample or answer (up to stop_ns) heard
         self.newest_sample_ns = -1  # newest stored /amb/sensors stamp
         self.newest_answer_ns = -1  # newest /amb/currents stamp
+        self.stop_ns: int | None = None  # once stopping: the newest sample kept
         self.malformed = 0
         subs = {}
         for topic, msgtype in TOPICS.items():
@@ -79,16 +81,28 @@ class BagRecorder(Node):
 
     def _writer_for(self, topic: str):
         def write(data: bytes) -> None:
-            self.t_last = time.monotonic()
             self.bag.write(topic, time.time_ns(), data)
         return write
 
+    def stopping(self) -> int:
+        """Stop taking new samples (those stamped after the newest stored one); returns
+        that stamp [ns], the one whose answer the drain waits for (-1: none stored)."""
+        self.stop_ns = self.newest_sample_ns
+        self.t_data = time.monotonic()
+        return self.stop_ns
+
+    def _counts(self, stamp: int) -> bool:
+        return self.stop_ns is None or stamp <= self.stop_ns
+
     def _on_answer(self, data: bytes) -> None:
-        self.t_last = time.monotonic()
         try:
-            self.newest_answer_ns = max(self.newest_answer_ns, header_stamp_ns(data))
+            stamp = header_stamp_ns(data)
         except ValueError:
-            pass  # stored as it came all the same
+            stamp = None  # stored as it came all the same
+        if stamp is not None:
+            self.newest_answer_ns = max(self.newest_answer_ns, stamp)
+            if self._counts(stamp):
+                self.t_data = time.monotonic()
         self.bag.write("/amb/currents", time.time_ns(), data)
 
     def answers_behind(self, sample_ns: int) -> bool:
@@ -97,12 +111,14 @@ class BagRecorder(Node):
         return self.newest_answer_ns >= 0 and self.newest_answer_ns < sample_ns
 
     def _on_sample(self, data: bytes) -> None:
-        self.t_last = time.monotonic()
         try:
             stamp = header_stamp_ns(data)
         except ValueError:
             self.malformed += 1
             return
+        if not self._counts(stamp):  # stopping: new work is not taken
+            return
+        self.t_data = time.monotonic()
         if not self.recorder.offer_ns(stamp):  # the handshake's repeats of sample 0
             return
         self.bag.write("/amb/sensors", time.time_ns(), data)
@@ -143,10 +159,9 @@ def main(args=None) -> None:
         while not stop and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
         t_stop = time.monotonic()  # drain what is on its way, then close
-        target = node.newest_sample_ns  # the answers to the samples stored by now
+        target = node.stopping()  # the answers to the samples stored by now
         while rclpy.ok() and time.monotonic() - t_stop < DRAIN_MAX and (
-                node.answers_behind(target)
-                or time.monotonic() - max(node.t_last, t_stop) < DRAIN_QUIET):
+                node.answers_behind(target) or time.monotonic() - node.t_data < DRAIN_QUIET):
             executor.spin_once(timeout_sec=0.05)
     finally:
         node.close()

@@ -189,9 +189,11 @@ RECORDERS = ("viewer", "bag")  # nodes that drain what is on its way when stoppe
 
 def stop_nodes(nodes: Iterable[NodeProcess], timeout: float = 10.0,
                say=None, first: Iterable[str] = RECORDERS) -> dict[str, int | None]:
-    """SIGINT to the live nodes named in ``first`` (the recorders), wait for them, then
-    SIGINT to every other live node at once; wait up to ``timeout`` s in all, then
-    SIGUSR1 and SIGKILL what is left. Returns the exit code per node name.
+    """SIGINT to the live nodes named in ``first`` (the recorders), wait up to ``timeout``
+    s for them, then SIGINT to every other live node at once and wait up to ``timeout`` s
+    for those; past a wait, SIGUSR1 and SIGKILL what is left. Returns the exit code per
+    node name. Interrupted while it waits for the recorders (a second Ctrl-C), it still
+    sends the others their SIGINT before it lets the interruption through.
 
     The recorders go first so that the writers are still there while they drain: a
     reliable sample lost on the way is repeated by its writer (within seconds), and
@@ -200,10 +202,17 @@ def stop_nodes(nodes: Iterable[NodeProcess], timeout: float = 10.0,
     say = say or (lambda text: print(text, file=sys.stderr, flush=True))
     nodes = list(nodes)
     first = set(first)
-    deadline = time.monotonic() + timeout
+    recorders = [n for n in nodes if n.name in first]
+    writers = [n for n in nodes if n.name not in first]
     codes = {}
-    for wave in ([n for n in nodes if n.name in first], [n for n in nodes if n.name not in first]):
-        for n in wave:
+    try:
+        for n in recorders:
             n.signal(signal.SIGINT)
-        codes |= {n.name: n.finish(deadline, say) for n in wave}
+        deadline = time.monotonic() + timeout
+        codes |= {n.name: n.finish(deadline, say) for n in recorders}
+    finally:
+        for n in writers:
+            n.signal(signal.SIGINT)
+    deadline = time.monotonic() + timeout
+    codes |= {n.name: n.finish(deadline, say) for n in writers}
     return {n.name: codes[n.name] for n in nodes}
