@@ -160,6 +160,23 @@ def real_xy_closed_loop(machine: Machine, speed: float):
     return A, force_input, displacement_output, model
 
 
+def real_xy_orbits(loop, machine: Machine, w: float):
+    """The unbalance response at ``w`` [rad/s] of a real x/y closed loop ``loop`` =
+    (A, Bf, Cq, model) forced by f_x = Re(F e^{jwt}), f_y = Im(F e^{jwt}): ``Z+`` =
+    (X + j Y)/2 and ``Z-`` = (conj X + j conj Y)/2 at every rotor node, and the state."""
+    from amb_model.loads import unbalance_force
+
+    A, Bf, Cq, model = loop
+    F = w**2 * unbalance_force(machine, model)  # complex, per DOF
+    with warnings.catch_warnings():  # the unbalanced real matrix: rcond ~1e-18
+        warnings.simplefilter("ignore", la.LinAlgWarning)
+        X = la.solve(1j * w * np.eye(A.shape[0]) - A, Bf @ np.concatenate([F, -1j * F]))
+    q = Cq @ X
+    n, t = model.n_dofs, model.translation_dofs
+    Xu, Yv = q[:n][t], q[n:][t]
+    return (Xu + 1j * Yv) / 2, (Xu.conj() + 1j * Yv.conj()) / 2, X
+
+
 def matched(got: np.ndarray, ref: np.ndarray) -> np.ndarray:
     """``ref`` reordered to pair each of ``got`` with its nearest (both full spectra)."""
     out = np.empty_like(got)
@@ -348,24 +365,13 @@ def seal_rig_with_unbalance(gravity: bool = False) -> Machine:
 def test_unbalance_orbits_are_ellipses_that_match_the_real_xy_loop():
     """Z+ and Z- against the real x/y loop forced by f_x = Re(F e^{jwt}),
     f_y = Im(F e^{jwt}): Z+ = (X + j Y)/2, Z- = (conj X + j conj Y)/2."""
-    from amb_model.loads import unbalance_force
-
     m = seal_rig_with_unbalance()
     speeds = np.array([300.0, 900.0, 1500.0, 2500.0])
     nodes = list(range(m.n_nodes))
     r = aa.unbalance_response(m, speeds, nodes)
     assert r.elliptical
     for i, w in enumerate(speeds):
-        A, Bf, Cq, model = real_xy_closed_loop(m, w)
-        F = w**2 * unbalance_force(m, model)  # complex, per DOF
-        with warnings.catch_warnings():  # the unbalanced real matrix: rcond ~1e-18
-            warnings.simplefilter("ignore", la.LinAlgWarning)
-            X = la.solve(1j * w * np.eye(A.shape[0]) - A, Bf @ np.concatenate([F, -1j * F]))
-        q = Cq @ X
-        n = model.n_dofs
-        t = model.translation_dofs
-        Xu, Yv = q[:n][t], q[n:][t]
-        zp, zm = (Xu + 1j * Yv) / 2, (Xu.conj() + 1j * Yv.conj()) / 2
+        zp, zm, _ = real_xy_orbits(real_xy_closed_loop(m, w), m, w)
         scale = np.max(np.abs(zp))
         assert np.max(np.abs(r.forward[i] - zp)) < 1e-8 * scale
         assert np.max(np.abs(r.backward[i] - zm)) < 1e-8 * scale

@@ -15,7 +15,6 @@ numbers twice, which must be the isotropic model bit for bit.
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -26,13 +25,14 @@ from test_anisotropic_supports import (
     matched,
     real_xy_closed_loop,
     real_xy_matrices,
+    real_xy_orbits,
     sensitivities_match_the_real_loop,
 )
 
 import amb_analysis as aa
 from amb_analysis.simulate import simulate
 from amb_model.amb_element import bearing_elements
-from amb_model.loads import static_force, unbalance_force
+from amb_model.loads import static_force
 from amb_model.machine import Machine, MachineError
 from amb_model.sampled import SampledPlant
 from amb_model.twin import Twin, rigid_offset_state
@@ -98,15 +98,7 @@ def test_unbalance_orbits_with_biased_actuators_are_the_real_xy_ellipses():
     r = aa.unbalance_response(m, speeds, nodes)
     assert r.elliptical
     for i, w in enumerate(speeds):
-        A, Bf, Cq, model = real_xy_closed_loop(m, w)
-        F = w**2 * unbalance_force(m, model)
-        with warnings.catch_warnings():  # the unbalanced real matrix
-            warnings.simplefilter("ignore", la.LinAlgWarning)
-            X = la.solve(1j * w * np.eye(A.shape[0]) - A, Bf @ np.concatenate([F, -1j * F]))
-        q = Cq @ X
-        n, t = model.n_dofs, model.translation_dofs
-        Xu, Yv = q[:n][t], q[n:][t]
-        zp, zm = (Xu + 1j * Yv) / 2, (Xu.conj() + 1j * Yv.conj()) / 2
+        zp, zm, _ = real_xy_orbits(real_xy_closed_loop(m, w), m, w)
         scale = np.max(np.abs(zp))
         assert np.max(np.abs(r.forward[i] - zp)) < 1e-8 * scale
         assert np.max(np.abs(r.backward[i] - zm)) < 1e-8 * scale

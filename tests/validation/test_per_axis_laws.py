@@ -36,7 +36,6 @@ the tilt command is then ``u_r = (C_r(s) + j k F(s)) g a t``, so the conical equ
 from __future__ import annotations
 
 import copy
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -67,7 +66,7 @@ from amb_analysis.closed_loop import closed_loop
 from amb_analysis.sampled_loop import SampledLoop
 from amb_analysis.simulate import simulate
 from amb_model.control_laws import machine_laws
-from amb_model.loads import static_force, unbalance_force
+from amb_model.loads import static_force
 from amb_model.machine import Machine, MachineError
 
 RIG = Path(__file__).resolve().parents[2] / "config" / "machines" / "rig_two_bearing.yaml"
@@ -110,16 +109,10 @@ def relative_error(got: np.ndarray, ref: np.ndarray) -> float:
 def real_xy_unbalance(m: Machine, w: float):
     """The unbalance response of the real x/y loop at ``w`` [rad/s]: ``Z+``, ``Z-`` at every
     rotor node, the solved state and each axis's amplifier-input row (bearing, axis)."""
-    A, Bf, Cq, model = real_xy_closed_loop(m, w)
+    loop = real_xy_closed_loop(m, w)
     reads = np.array([read for read, _ in test_anisotropic_supports.INJECTIONS])
-    F = w**2 * unbalance_force(m, model)
-    with warnings.catch_warnings():  # the unbalanced real matrix
-        warnings.simplefilter("ignore", la.LinAlgWarning)
-        X = la.solve(1j * w * np.eye(A.shape[0]) - A, Bf @ np.concatenate([F, -1j * F]))
-    q = Cq @ X
-    n, t = model.n_dofs, model.translation_dofs
-    Xu, Yv = q[:n][t], q[n:][t]
-    return (Xu + 1j * Yv) / 2, (Xu.conj() + 1j * Yv.conj()) / 2, X, reads
+    zp, zm, X = test_anisotropic_supports.real_xy_orbits(loop, m, w)
+    return zp, zm, X, reads
 
 
 def assert_the_real_xy_loop(m: Machine, w: float = 1200.0) -> None:
