@@ -4,11 +4,13 @@
    and the controller bank, in-process;
 2. a bare JointState ping-pong between two processes (``benchmarks/jointstate_pong.py``:
    the same message type and QoS as the nodes), with each side waiting in rclpy's
-   single-threaded executor, in the events executor, and on a wait set of the one
-   subscription (``waitset``: :mod:`amb_model.subscription_wait`, what the nodes do) - the
-   topic round-trip limit;
+   single-threaded executor, in the events executor, on a wait set of the one
+   subscription (``waitset``: :mod:`amb_model.subscription_wait`), and on that wait set
+   with the messages taken and sent serialized, prebuilt (``raw``:
+   :mod:`amb_model.joint_state_cdr`; what the nodes do) - the topic round-trip limit;
 3. lockstep on the rig: model + controller nodes, closed-loop steps per wall second, and
-   their ratio to the wait-set ping-pong rate of (2) (the same waiting as the nodes);
+   their ratio to the ``raw`` ping-pong rate of (2) (the same waiting and messages as the
+   nodes); alone, and with a recorder of every sample;
 4. realtime (``amb_bringup.realtime_run``) on ``examples/rig_1khz.yaml`` at 1, 2 and 5 kHz:
    achieved rate, drift, arrival-interval percentiles, late currents, overruns.
 
@@ -87,27 +89,36 @@ def ping_pong(env: dict, tmp: Path, probe, n: int, executor: str) -> float:
     try:
         qos = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
         pub = probe.node.create_publisher(JointState, "/bench/ping", qos)
+        from amb_model.joint_state_cdr import JointStateFrame, header_stamp_ns
+
+        raw = executor == "raw"  # serialized, prebuilt messages, as the nodes send them
+        stamp = header_stamp_ns if raw else (lambda m: m.header.stamp.nanosec)
         got: list[int] = []
         sub = probe.node.create_subscription(
-            JointState, "/bench/pong", lambda m: got.append(m.header.stamp.nanosec), qos)
+            JointState, "/bench/pong", lambda m: got.append(stamp(m)), qos, raw=raw)
         probe.spin_until(lambda: pub.get_subscription_count() > 0
                          and sub.get_publisher_count() > 0, 60, "the pong process")
         fast = None
-        if executor == "waitset":
+        if executor in ("waitset", "raw"):
             from amb_model.subscription_wait import SubscriptionWait
             fast = SubscriptionWait(sub, probe.node.context)
-        msg = JointState(name=["A.x", "A.y", "B.x", "B.y"], position=[1e-5, 0.0, 0.0, 0.0])
+        names = ["A.x", "A.y", "B.x", "B.y"]
+        msg = JointState(name=names, position=[1e-5, 0.0, 0.0, 0.0])
+        frame = JointStateFrame(names, "position")
         t_start = 0.0
         for k in range(1, n + 1):
             if k == 200:
                 t_start = time.perf_counter()
-            msg.header.stamp.nanosec = k
-            pub.publish(msg)
+            if raw:
+                pub.publish(frame.pack(k, msg.position))
+            else:
+                msg.header.stamp.nanosec = k
+                pub.publish(msg)
             while not got or got[-1] != k:
                 if fast is None:
                     probe.executor.spin_once(timeout_sec=1.0)
                 else:
-                    got += [m.header.stamp.nanosec for m in fast.wait(1.0)]
+                    got += [stamp(m) for m in fast.wait(1.0)]
         rate = (n - 199) / (time.perf_counter() - t_start)
         if fast is not None:
             fast.close()
@@ -119,25 +130,54 @@ def ping_pong(env: dict, tmp: Path, probe, n: int, executor: str) -> float:
         pong.wait(10)
 
 
-def lockstep_rate(env: dict, tmp: Path, probe, n_steps: int) -> tuple[float, dict]:
-    """Closed-loop lockstep steps per wall second on the rig (probe arrival times)."""
+def lockstep_rate(env: dict, tmp: Path, probe, n_steps: int, recorder: bool
+                  ) -> tuple[float, dict]:
+    """Closed-loop lockstep steps per wall second on the rig: the model and controller
+    alone (``recorder`` False: the rate from the model's own step count on /diagnostics,
+    the probe reads nothing else), or with the probe recording every sample serialized, as
+    the bag recorder does (the rate from the arrival times)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    arrivals = probe.record(JointState, "/amb/sensors", keep=lambda m: time.perf_counter())
+    arrivals: list[float] = []
+    counts: list[tuple[float, int]] = []  # (arrival [s], model steps)
+
+    def on_diag(arr) -> None:
+        twin = rh.diagnostic_values(arr).get("amb_model: twin")
+        if twin and twin.get("state") == "running":
+            counts.append((time.perf_counter(), int(twin["steps"])))
+
+    subs = [probe.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 50)]
+    if recorder:
+        subs.append(probe.node.create_subscription(
+            JointState, "/amb/sensors", lambda _: arrivals.append(time.perf_counter()),
+            QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE), raw=True))
     ctrl = rh.NodeProcess("amb_controller.controller_node", {"machine": str(RIG)}, tmp, env,
                           name="ctrl_ls")
     model = rh.NodeProcess("amb_model.model_node",
-                           {"machine": str(RIG), "max_steps": n_steps, "min_subscribers": 2,
+                           {"machine": str(RIG), "max_steps": n_steps,
+                            "min_subscribers": 2 if recorder else 1,
                             "initial_offset": [0.0, -1e-4], "current_timeout": 5.0},
                            tmp, env, name="model_ls")
+
+    def done() -> bool:
+        return len(arrivals) >= n_steps if recorder else bool(counts) and \
+            counts[-1][1] >= n_steps
+
     try:
-        probe.spin_until(lambda: len(arrivals) >= n_steps, 600, "the lockstep run",
-                         watch=(model, ctrl))
+        probe.spin_until(done, 600, "the lockstep run", watch=(model, ctrl))
     finally:
         codes = {"model": model.stop(), "controller": ctrl.stop()}
-    a = np.array(arrivals[200:n_steps])
-    arrivals.clear()
-    return (len(a) - 1) / (a[-1] - a[0]), codes
+        for sub in subs:
+            probe.node.destroy_subscription(sub)
+    if recorder:
+        a = np.array(arrivals[200:n_steps])
+        return (len(a) - 1) / (a[-1] - a[0]), codes
+    # the statuses while it ran (steps after the first 200, before the end)
+    run = [(t, k) for t, k in counts if 200 <= k < n_steps]
+    (t0, k0), (t1, k1) = run[0], run[-1]
+    return (k1 - k0) / (t1 - t0), codes
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -163,17 +203,22 @@ def main(argv: list[str] | None = None) -> int:
     try:
         print("2. bare JointState ping-pong between two processes:")
         pp = {}
-        for ex in ("single", "events", "waitset"):
+        for ex in ("single", "events", "waitset", "raw"):
             pp[ex] = ping_pong(env, tmp, probe, 3000, ex)
             how = {"single": "single-threaded executor on both sides",
                    "events": "events executor on the pong side",
-                   "waitset": "a wait set on both sides"}[ex]
+                   "waitset": "a wait set on both sides",
+                   "raw": "a wait set on both sides, serialized prebuilt messages (as the "
+                          "nodes)"}[ex]
             print(f"  {how}: {pp[ex]:.0f} round trips/s")
         print("3. lockstep, rig_two_bearing, model + controller nodes:")
-        rate, codes = lockstep_rate(env, tmp, probe, n_lock)
-        print(f"  {rate:.0f} closed-loop steps/s ({n_lock} steps; exit codes {codes}); "
-              f"ratio to the wait-set ping-pong {rate / pp['waitset']:.2f} "
+        rate, codes = lockstep_rate(env, tmp, probe, n_lock, recorder=False)
+        print(f"  alone: {rate:.0f} closed-loop steps/s ({n_lock} steps; exit codes {codes}); "
+              f"ratio to the serialized wait-set ping-pong {rate / pp['raw']:.2f} "
               f"(target >= 0.8; >= 2000 steps/s)")
+        rate_rec, codes = lockstep_rate(env, tmp, probe, n_lock, recorder=True)
+        print(f"  with a recorder of every sample: {rate_rec:.0f} closed-loop steps/s "
+              f"(exit codes {codes})")
     finally:
         probe.close()
     results = []
@@ -189,9 +234,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  model step p50 linear {core['model_linear']:.1f} us, nonlinear "
           f"{core['model_nonlinear']:.1f} us (target <= 20); controller "
           f"{core['controller']:.1f} us (target <= 15)")
-    print(f"  lockstep {rate:.0f} steps/s = {rate / pp['waitset']:.2f} x the wait-set "
-          f"ping-pong {pp['waitset']:.0f}/s (single executor {pp['single']:.0f}/s, events "
-          f"executor {pp['events']:.0f}/s)")
+    print(f"  lockstep {rate:.0f} steps/s = {rate / pp['raw']:.2f} x the serialized wait-set "
+          f"ping-pong {pp['raw']:.0f}/s ({rate / pp['waitset']:.2f} x the typed one "
+          f"{pp['waitset']:.0f}/s; single executor {pp['single']:.0f}/s, events executor "
+          f"{pp['events']:.0f}/s); with a recorder {rate_rec:.0f} steps/s")
     for r in results:
         if r.samples < 2:
             print(f"  realtime {1 / r.dt:.0f} Hz: no samples in the window"

@@ -199,8 +199,9 @@ def test_two_models_on_one_domain_is_an_error_on_both_models_and_the_controller(
 
 
 def test_hostile_messages_on_every_input_topic_are_rejected_by_reason_and_lose_nothing(tmp_path):  # noqa: E501
-    """NaN, inf, wrong length, unknown names, a stale stamp, then a 10 kHz flood (10 000
-    messages) on /amb/currents, /amb/sensors and /amb/speed_command while the loop runs.
+    """NaN, inf, wrong length, unknown names, a stale stamp, bytes that are no JointState,
+    then a 10 kHz flood (10 000 messages) on /amb/currents, /amb/sensors and
+    /amb/speed_command while the loop runs.
     Outcome: every message counted under its reason on /diagnostics, nothing non-finite
     on any topic, no sample lost, 0 unanswered steps."""
     b = cb.Bench(tmp_path)
@@ -232,6 +233,9 @@ def test_hostile_messages_on_every_input_topic_are_rejected_by_reason_and_lose_n
                       msg(now, [0, 0, 0]), msg(now, [0, 0, 0, 0], ["a", "b", "c", "d"]),
                       msg(0, [1e-5, 0, 0, 0])):  # stale: the very first sample's stamp
                 pub.publish(m)
+            # bytes that are no JointState (the nodes take serialized messages; a typed
+            # reader's middleware drops these without a word)
+            pub.publish(b"\x00\x01\x00\x00" + b"\xff" * 40)
         for v in (math.nan, math.inf):
             speed.publish(Float64(data=v))
 
@@ -246,7 +250,9 @@ def test_hostile_messages_on_every_input_topic_are_rejected_by_reason_and_lose_n
                and counts(cb.CTRL, "rejected_non_finite") == 2
                and counts(cb.CTRL, "rejected_wrong_length") == 1
                and counts(cb.CTRL, "rejected_unknown_names") == 1
-               and counts(cb.CTRL, "rejected_stale_stamp") == 1, 30, "single rejections")
+               and counts(cb.CTRL, "rejected_stale_stamp") == 1
+               and counts(cb.TWIN, "rejected_malformed") == 1
+               and counts(cb.CTRL, "rejected_malformed") == 1, 30, "single rejections")
         late_before = counts(cb.TWIN, "late")
         assert late_before >= 1  # the stale answer to sample 0
         # the flood: future stamps on /amb/currents, stale ones on /amb/sensors, speeds
@@ -287,6 +293,7 @@ def test_hostile_messages_on_every_input_topic_are_rejected_by_reason_and_lose_n
     print(f"outcome: flood at {rate:.0f} msg/s per topic; model rejected {twin['rejected']} "
           f"(non_finite {twin['rejected_non_finite']}, wrong_length "
           f"{twin['rejected_wrong_length']}, unknown_names {twin['rejected_unknown_names']}, "
+          f"malformed {twin['rejected_malformed']}, "
           f"wrong_stamp {twin['rejected_wrong_stamp']}), late {twin['late']}, speed commands "
           f"rejected {twin['speed_command_rejected']}; controller rejected {ctrl['rejected']} "
           f"(stale_stamp {ctrl['rejected_stale_stamp']} of {flood + 1} sent), watchdog trips "

@@ -5,7 +5,8 @@ import pytest
 
 pytest.importorskip("rosbags")
 
-from amb_bringup.bag_file import TOPICS, BagFile, header_stamp_ns, read_bag, typestore  # noqa: E402
+from amb_bringup.bag_file import TOPICS, BagFile, read_bag, typestore  # noqa: E402
+from amb_model.joint_state_cdr import header_stamp_ns  # noqa: E402
 
 
 def _joint_state(store, sec, nanosec, names, pos, eff=()):

@@ -138,7 +138,7 @@ def test_every_bad_answer_is_rejected_with_its_reason_and_never_stepped():
     assert p.on_currents(0, [], [0, 0, 0, 0]) == "late"  # sample 0, not republished
     assert p.next_action(True)[0] == "wait"  # none of it counts as the answer
     assert p.rejected == {"wrong_length": 1, "unknown_names": 1, "non_finite": 2,
-                          "wrong_stamp": 3}
+                          "wrong_stamp": 3, "malformed": 0}
     v = p.values()
     assert (v["rejected"], v["wrong_stamp"], v["late"]) == (7, 3, 1)
     assert "rejected 7 (wrong_length 1, unknown_names 1, non_finite 2, wrong_stamp 3)" \
@@ -307,6 +307,6 @@ def test_sample_gate_sorts_samples_and_checks_their_spacing():
     assert g.check(18 * DT_NS + 1, [], [0, 0, 0, 0]) == "new"  # off the sample grid
     assert g.dt_mismatch == 1 and g.mismatch_ns == DT_NS + 1
     assert g.rejected == {"wrong_length": 1, "unknown_names": 1, "non_finite": 1,
-                          "stale_stamp": 1}
+                          "stale_stamp": 1, "malformed": 0}
     g.forget()  # watchdog: a restarted model starts at 0
     assert g.check(0, [], [0, 0, 0, 0]) == "new" and g.samples == 7

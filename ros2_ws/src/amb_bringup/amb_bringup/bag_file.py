@@ -8,7 +8,6 @@ delivered (a raw subscription), each with its receive time [ns since the epoch].
 
 from __future__ import annotations
 
-import struct
 from collections import Counter
 from collections.abc import Mapping
 from pathlib import Path
@@ -33,16 +32,6 @@ def typestore():
     """The message definitions of ROS 2 Jazzy (Humble's where this rosbags lacks them)."""
     store = getattr(Stores, "ROS2_JAZZY", None) or Stores.ROS2_HUMBLE
     return get_typestore(store)
-
-
-def header_stamp_ns(cdr: bytes) -> int:
-    """The ``header.stamp`` [ns] of a serialized message that starts with a
-    ``std_msgs/Header`` (CDR: 4-byte encapsulation, then int32 sec, uint32 nanosec)."""
-    if len(cdr) < 12:
-        raise ValueError(f"serialized message of {len(cdr)} bytes has no header stamp")
-    order = "<" if cdr[1] & 1 else ">"  # odd representation id: little endian
-    sec, nanosec = struct.unpack_from(order + "iI", cdr, 4)
-    return sec * 1_000_000_000 + nanosec
 
 
 class BagFile:

@@ -35,10 +35,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Header
 
 from amb_analysis.recorder_ack import SENSOR_QOS, RecorderAck
+from amb_model.joint_state_cdr import header_stamp_ns
 from amb_model.node_main import teardown, wants_help
 from amb_model.node_parameters import Limit, declare, usage
 
-from .bag_file import TOPICS, BagFile, header_stamp_ns
+from .bag_file import TOPICS, BagFile
 
 PARAMETERS = {
     "output": ("out/twin_bag", "bag directory to create (MCAP rosbag2); must not exist"),

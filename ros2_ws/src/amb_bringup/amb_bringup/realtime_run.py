@@ -33,11 +33,11 @@ from pathlib import Path
 
 import numpy as np
 
+from amb_model.joint_state_cdr import header_stamp_ns
 from amb_model.lockstep import TWIN_STATUS
 from amb_model.machine import Machine, MachineError
 
 from . import supervisor
-from .bag_file import header_stamp_ns
 
 MODEL_STATUS = TWIN_STATUS  # the model's loop status
 STARTING = (None, "waiting_for_discovery", "handshake", "warm_up")  # before the clock runs

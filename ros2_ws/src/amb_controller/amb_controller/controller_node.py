@@ -20,7 +20,6 @@ The laws clamp their output to the bearing's ``max_current``.
 
 from __future__ import annotations
 
-import array
 import math
 import time
 
@@ -33,11 +32,13 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
-from amb_model.lockstep import TWIN_STATUS, SampleGate, stamp_ns
+from amb_model.joint_state_cdr import JointStateFrame
+from amb_model.lockstep import TWIN_STATUS, SampleGate
 from amb_model.machine import Machine
 from amb_model.node_main import run_node
 from amb_model.node_parameters import Limit, declare, refusal, usage
 from amb_model.plausibility import log_plausibility
+from amb_model.raw_joint_state import read_joint_state
 from amb_model.subscription_wait import SubscriptionWait
 from amb_model.twin import controller_laws, controller_settings, runaway_bounds
 
@@ -175,8 +176,10 @@ class ControllerNode(Node):
         diags = self.create_subscription(DiagnosticArray, "/diagnostics",
                                          self._on_diagnostics, 10)
         self._diags = SubscriptionWait(diags, self.context)  # polled between samples
+        # taken serialized (amb_model.joint_state_cdr: the model's own layout is read in
+        # place, anything else by rclpy's deserializer)
         self._samples = self.create_subscription(JointState, "/amb/sensors",
-                                                 self._on_sample_msg, qos)
+                                                 self._on_sample_msg, qos, raw=True)
         self._fast = SubscriptionWait(self._samples, self.context)
         self._newest_only = False  # the model runs realtime (its /diagnostics say so)
         self.superseded = 0  # realtime samples dropped unanswered for a newer one
@@ -203,10 +206,11 @@ class ControllerNode(Node):
         self.p, self.bank, self.error = dict(p), bank, ""
         log_plausibility(machine, self.get_logger().warn)
         self._names = bank.names
-        self._msg = JointState(name=bank.names)
-        # the answer's vector: one array.array reused (no per-element conversion by rclpy)
-        self._effort = array.array("d", bytes(8 * len(bank.names)))
-        self._effort_view = np.frombuffer(self._effort, dtype=np.float64)
+        # samples in the model's layout are read in place; the answers go out serialized,
+        # prebuilt (only the stamp and currents change)
+        self._sample_frame = JointStateFrame(bank.names, "position")
+        self._answer_frame = JointStateFrame(bank.names, "effort")
+        self._answer: bytes | None = None  # the last answer sent (repeated as it was)
         self.gate = SampleGate(bank.names, bank.dt)
         self._verdict, self._stable = verdict.sentence(), verdict.stable
         nb = len(machine.magnetic_bearings)
@@ -287,7 +291,7 @@ class ControllerNode(Node):
         self._fast.close()
         self._diags.close()
 
-    def _on_sample_msg(self, msg: JointState) -> None:
+    def _on_sample_msg(self, msg: bytes) -> None:
         """A sample taken by the executor: with whatever else has arrived behind it."""
         self._take([msg, *self._fast.take_all()])
 
@@ -303,15 +307,16 @@ class ControllerNode(Node):
         for msg in msgs:
             self._on_sample(msg)
 
-    def _on_sample(self, msg: JointState) -> None:
+    def _on_sample(self, cdr: bytes) -> None:
+        """A sample, serialized (from the raw subscription, wait set or executor)."""
         bank = self.bank
         if bank is None:
             return
-        st = msg.header.stamp
-        fate = self.gate.check(stamp_ns(st.sec, st.nanosec), msg.name, msg.position)
+        got = read_joint_state(cdr, self._sample_frame)
+        fate = self.gate.reject("malformed") if got is None else self.gate.check(*got)
         if fate == "repeat":  # a repeated sample (lockstep start, a waiting model): same answer
-            if self._answered_stamp is not None:
-                self._pub.publish(self._msg)
+            if self._answer is not None:
+                self._pub.publish(self._answer)
             self._last_sample = time.monotonic()
             return
         if fate != "new":
@@ -323,12 +328,9 @@ class ControllerNode(Node):
         if not np.isfinite(u).all():  # cannot happen with finite laws; never send it
             self.gate.rejected["non_finite"] += 1
             return
-        out = self._msg
-        out.header = msg.header
-        self._effort_view[:] = u
-        out.effort = self._effort
         self._answered_stamp = self.gate.last
-        self._pub.publish(out)
+        self._answer = self._answer_frame.pack(self.gate.last, u)
+        self._pub.publish(self._answer)
         # the bookkeeping after the answer is out (the model waits for it)
         np.maximum(self._peak, np.hypot(y[0::2], y[1::2]), out=self._peak)
         if (np.abs(u) >= self._limit).any():
@@ -370,11 +372,11 @@ class ControllerNode(Node):
             self._tripped = True
             self.watchdog_trips += 1
             self.gate.forget()  # a new model may start from stamp 0
-            out = self._msg
             # stamped as the last answer (a model has that answer and ignores this one as a
             # repeat; a recorder keeps the first): a stamp of its own would name a sample
-            out.effort = self.bank.zero().tolist()
-            self._pub.publish(out)
+            self._answer = self._answer_frame.pack(self._answered_stamp or 0,
+                                                   self.bank.zero())
+            self._pub.publish(self._answer)
             self.get_logger().error(
                 f"watchdog: no sensor data for {self.p['watchdog_timeout']} s, zero current")
         self._publish_status()

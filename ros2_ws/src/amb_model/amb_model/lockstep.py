@@ -18,7 +18,8 @@ Lockstep (the model is the clock)::
 * Running: publish sample k, wait for the currents stamped k, step. Answers that do not
   fit are rejected with a reason: ``wrong_length`` (not one value per axis),
   ``unknown_names`` (names neither empty nor exactly the axes), ``non_finite``,
-  ``wrong_stamp`` (a stamp never published). An answer to an earlier sample is ``late``
+  ``wrong_stamp`` (a stamp never published), ``malformed`` (bytes that are no JointState:
+  the nodes take their messages serialized). An answer to an earlier sample is ``late``
   (ignored); a second answer to a sample that was republished is a ``repeat`` (ignored,
   not a fault).
 * No answer within ``current_timeout``: the sample is counted ``missing`` and
@@ -60,7 +61,7 @@ __all__ = ["POLICIES", "REASONS", "STATES", "TWIN_STATUS", "check_vector", "Mode
            "SampleGate", "stamp_ns"]
 
 POLICIES = ("wait", "zero", "hold")
-REASONS = ("wrong_length", "unknown_names", "non_finite", "wrong_stamp")
+REASONS = ("wrong_length", "unknown_names", "non_finite", "wrong_stamp", "malformed")
 STATES = ("waiting_for_discovery", "handshake", "warm_up", "running",
           "waiting_for_currents", "waiting_for_recorders", "fault", "done")
 OK, WARN, ERROR = 0, 1, 2
@@ -188,6 +189,12 @@ class ModelProtocol:
         return self.max_steps > 0 and self.steps >= self.max_steps
 
     # ------------------------------------------------------------------ what arrives
+
+    def reject(self, reason: str) -> str:
+        """Count a message refused before it could be read (``malformed``); returns the
+        reason."""
+        self.rejected[reason] += 1
+        return reason
 
     def on_currents(self, stamp: int, names: Sequence[str], values: Sequence[float]) -> str:
         """A currents message; returns its fate: ``accepted``, ``late``, ``repeat`` or the
@@ -486,14 +493,15 @@ class SampleGate:
     controller's own period. A sample is ``new`` (step the laws), a ``repeat`` of the
     one answered last (answer it again, do not step), or refused with a reason:
     ``wrong_length``, ``unknown_names``, ``non_finite``, ``stale_stamp`` (a stamp before
-    the last one answered). A refused sample is answered with nothing. After
-    :meth:`forget` (start, watchdog) any stamp is new. The spacing of consecutive new
-    stamps is checked against dt: a whole multiple of dt is a gap (``gaps`` counts the
-    samples a realtime model caught up without sending them), any other spacing counts in
-    ``dt_mismatch``. (A model at a whole multiple of dt looks like one that skips: the
-    controller node compares the dt the model reports on /diagnostics.)"""
+    the last one answered), ``malformed`` (bytes that are no JointState). A refused
+    sample is answered with nothing. After :meth:`forget` (start, watchdog) any stamp is
+    new. The spacing of consecutive new stamps is checked against dt: a whole multiple of
+    dt is a gap (``gaps`` counts the samples a realtime model caught up without sending
+    them), any other spacing counts in ``dt_mismatch``. (A model at a whole multiple of
+    dt looks like one that skips: the controller node compares the dt the model reports
+    on /diagnostics.)"""
 
-    REASONS = ("wrong_length", "unknown_names", "non_finite", "stale_stamp")
+    REASONS = ("wrong_length", "unknown_names", "non_finite", "stale_stamp", "malformed")
 
     def __init__(self, axes: Sequence[str], dt: float) -> None:
         self.axes = list(axes)
@@ -512,6 +520,11 @@ class SampleGate:
     @property
     def rejected_total(self) -> int:
         return sum(self.rejected.values())
+
+    def reject(self, reason: str) -> str:
+        """Count a sample refused before it could be read (``malformed``)."""
+        self.rejected[reason] += 1
+        return reason
 
     def check(self, stamp: int, names: Sequence[str], values: Sequence[float]) -> str:
         """``new`` (the values are in :attr:`y`), ``repeat`` or the reason."""

@@ -25,7 +25,6 @@ an unstable verdict is a WARN (another controller may be connected).
 
 from __future__ import annotations
 
-import array
 import json
 import math
 import time
@@ -42,11 +41,13 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Header
 from std_srvs.srv import Trigger
 
+from .joint_state_cdr import JointStateFrame
 from .lockstep import POLICIES, TWIN_STATUS, ModelProtocol, stamp_ns
 from .machine import Machine
 from .node_main import run_node
 from .node_parameters import Limit, declare, refusal, usage
 from .plausibility import log_plausibility
+from .raw_joint_state import read_joint_state
 from .realtime import DeadlineLoop, computation_delay, percentiles_us, realtime_budget, step_times
 from .subscription_wait import SubscriptionWait
 from .twin import ACTUATOR_LAWS, Twin
@@ -222,8 +223,10 @@ class ModelNode(Node):
         # every answer late for good (mode is read-only, so this holds for the node's life)
         answers = (QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
                    if self.p.get("mode") == "realtime" else qos)
+        # taken serialized (amb_model.joint_state_cdr: the twin's own layout is read in
+        # place, anything else by rclpy's deserializer)
         self._currents_sub = self.create_subscription(JointState, "/amb/currents",
-                                                      self._on_currents, answers)
+                                                      self._on_currents, answers, raw=True)
         # the realtime loop waits for answers on their own wait set, not in the executor
         self._answers = SubscriptionWait(self._currents_sub, self.context)
         self._next_service = 0.0
@@ -264,11 +267,10 @@ class ModelNode(Node):
         log_plausibility(machine, self.get_logger().warn)
         names = twin.names
         self._names = names
-        self._msg = JointState(name=names)
-        # the published vector: one array.array reused (rclpy takes it without converting
-        # element by element, as it does a list) with a numpy view to fill it
-        self._position = array.array("d", bytes(8 * len(names)))
-        self._position_view = np.frombuffer(self._position, dtype=np.float64)
+        # the samples go out serialized, prebuilt (only the stamp and positions change);
+        # answers in the same layout are read in place
+        self._sample_frame = JointStateFrame(names, "position")
+        self._answer_frame = JointStateFrame(names, "effort")
         self._clock_msg = Clock()
         self.proto = ModelProtocol(
             names, twin.dt, mode=p["mode"], on_missing_current=p["on_missing_current"],
@@ -332,10 +334,15 @@ class ModelNode(Node):
 
     # ------------------------------------------------------------------ callbacks
 
-    def _on_currents(self, msg: JointState) -> None:
-        if self.proto is not None:
-            st = msg.header.stamp
-            self.proto.on_currents(stamp_ns(st.sec, st.nanosec), msg.name, msg.effort)
+    def _on_currents(self, cdr: bytes) -> None:
+        """An answer, serialized (from the raw subscription, executor or wait set)."""
+        if self.proto is None:
+            return
+        got = read_joint_state(cdr, self._answer_frame)
+        if got is None:
+            self.proto.reject("malformed")
+        else:
+            self.proto.on_currents(*got)
 
     def _on_ack(self, msg: Header) -> None:
         if self.proto is not None:
@@ -376,11 +383,7 @@ class ModelNode(Node):
             self._fault(f"non-finite measurement at sample {self.proto.k}")
             return False
         ns = self.proto.stamp
-        msg = self._msg
-        _stamp(ns, msg.header.stamp)
-        self._position_view[:] = y
-        msg.position = self._position
-        self._pub.publish(msg)
+        self._pub.publish(self._sample_frame.pack(ns, y))
         if self._clock_heard and self.p["mode"] == "lockstep":  # a publish costs 20-100 us
             _stamp(ns, self._clock_msg.clock)
             self._clock_pub.publish(self._clock_msg)
