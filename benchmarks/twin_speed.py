@@ -89,7 +89,8 @@ def ping_pong(env: dict, tmp: Path, probe, n: int, executor: str) -> float:
     try:
         qos = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
         pub = probe.node.create_publisher(JointState, "/bench/ping", qos)
-        from amb_model.joint_state_cdr import JointStateFrame, header_stamp_ns
+        from amb_model.cdr import header_stamp_ns
+        from amb_model.joint_state_cdr import JointStateFrame
 
         raw = executor == "raw"  # serialized, prebuilt messages, as the nodes send them
         stamp = header_stamp_ns if raw else (lambda m: m.header.stamp.nanosec)
@@ -141,12 +142,15 @@ def lockstep_rate(env: dict, tmp: Path, probe, n_steps: int, recorder: bool
     from sensor_msgs.msg import JointState
 
     arrivals: list[float] = []
-    counts: list[tuple[float, int]] = []  # (arrival [s], model steps)
+    counts: list[tuple[float, int]] = []  # (arrival [s], model steps) while running
+    finished = []  # the model's status said done (max_steps reached)
 
     def on_diag(arr) -> None:
         twin = rh.diagnostic_values(arr).get("amb_model: twin")
         if twin and twin.get("state") == "running":
             counts.append((time.perf_counter(), int(twin["steps"])))
+        elif twin and twin.get("state") == "done":
+            finished.append(True)
 
     subs = [probe.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 50)]
     if recorder:
@@ -162,8 +166,7 @@ def lockstep_rate(env: dict, tmp: Path, probe, n_steps: int, recorder: bool
                            tmp, env, name="model_ls")
 
     def done() -> bool:
-        return len(arrivals) >= n_steps if recorder else bool(counts) and \
-            counts[-1][1] >= n_steps
+        return len(arrivals) >= n_steps if recorder else bool(finished)
 
     try:
         probe.spin_until(done, 600, "the lockstep run", watch=(model, ctrl))
@@ -174,8 +177,11 @@ def lockstep_rate(env: dict, tmp: Path, probe, n_steps: int, recorder: bool
     if recorder:
         a = np.array(arrivals[200:n_steps])
         return (len(a) - 1) / (a[-1] - a[0]), codes
-    # the statuses while it ran (steps after the first 200, before the end)
-    run = [(t, k) for t, k in counts if 200 <= k < n_steps]
+    # the statuses while it ran (after the first 200 steps), at least two of them
+    run = [(t, k) for t, k in counts if k >= 200]
+    if len(run) < 2:
+        raise RuntimeError(f"the lockstep run of {n_steps} steps gave {len(run)} status "
+                           "messages while running: too short to measure")
     (t0, k0), (t1, k1) = run[0], run[-1]
     return (k1 - k0) / (t1 - t0), codes
 

@@ -6,7 +6,7 @@ import pytest
 pytest.importorskip("rosbags")
 
 from amb_bringup.bag_file import TOPICS, BagFile, read_bag, typestore  # noqa: E402
-from amb_model.joint_state_cdr import header_stamp_ns  # noqa: E402
+from amb_model.cdr import header_stamp_ns  # noqa: E402
 
 
 def _joint_state(store, sec, nanosec, names, pos, eff=()):

@@ -19,12 +19,8 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from amb_bringup.bag_file import typestore  # noqa: E402
-from amb_model.joint_state_cdr import (  # noqa: E402
-    FIELDS,
-    JointStateFrame,
-    encode_joint_state,
-    header_stamp_ns,
-)
+from amb_model.cdr import header_stamp_ns  # noqa: E402
+from amb_model.joint_state_cdr import FIELDS, JointStateFrame, encode_joint_state  # noqa: E402
 from amb_model.lockstep import ModelProtocol, SampleGate  # noqa: E402
 from amb_model.raw_joint_state import read_joint_state  # noqa: E402
 

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from amb_analysis.sampled_loop import SampledLoop, discrete_eigenvalues
 from amb_analysis.simulate import make_pair, simulate
@@ -245,6 +247,21 @@ def test_the_budget_says_whether_dt_holds_from_step_and_round_trip_percentiles()
     assert realtime_budget(1e-3, [], []) == {"realtime_holds": False, "realtime_min_dt": 0.0,
                                              "round_trip_measured": False}
     assert alone["realtime_min_dt"] == pytest.approx(1.25 * p99 * 1e-6, rel=1e-12)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.integers(0, 10**10), min_size=1, max_size=300),
+       st.lists(st.floats(0, 100), min_size=1, max_size=4))
+def test_percentiles_are_numpys_from_one_sort(samples, qs):
+    got = percentiles_us(samples, qs=tuple(qs))
+    a = np.array(samples, dtype=float) * 1e-3
+    for q in qs:
+        assert got[f"p{q}"] == pytest.approx(float(np.percentile(a, q)), rel=1e-12, abs=1e-9)
+    assert got["max"] == a.max()
+    seconds = [v * 1e-9 for v in samples]  # the round trips are in s
+    assert percentiles_us(seconds, qs=(50,), scale=1e6)["p50"] == pytest.approx(
+        float(np.percentile(a, 50)), rel=1e-12, abs=1e-9)
+    assert percentiles_us([]) == {}
 
 
 def test_step_times_leave_the_twin_alone():

@@ -35,7 +35,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Header
 
 from amb_analysis.recorder_ack import SENSOR_QOS, RecorderAck
-from amb_model.joint_state_cdr import header_stamp_ns
+from amb_model.cdr import header_stamp_ns
 from amb_model.node_main import teardown, wants_help
 from amb_model.node_parameters import Limit, declare, usage
 

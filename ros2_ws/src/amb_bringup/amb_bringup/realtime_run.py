@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from amb_model.joint_state_cdr import header_stamp_ns
+from amb_model.cdr import header_stamp_ns
 from amb_model.lockstep import TWIN_STATUS
 from amb_model.machine import Machine, MachineError
 

@@ -25,15 +25,17 @@ import time
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
+from amb_model.diagnostics_cdr import Status, encode_diagnostic_array
 from amb_model.joint_state_cdr import JointStateFrame
 from amb_model.lockstep import TWIN_STATUS, SampleGate
+from amb_model.loop_publishers import LoopPublishers
 from amb_model.machine import Machine
 from amb_model.node_main import run_node
 from amb_model.node_parameters import Limit, declare, refusal, usage
@@ -58,10 +60,12 @@ PARAMETERS = {
     "status_period": (0.2, "wall period of /diagnostics [s]"),
     "allow_unstable": (False, "run a law whose sampled loop at dt is unstable"),
 }
-# s between executor spins while samples flow (status timer, watchdog, services,
-# parameters; the samples and /diagnostics have wait sets of their own): a spin_once costs
-# 0.4-1 ms here
-SERVICE_PERIOD = 0.02
+# s between executor spins while samples flow (services, parameters; the samples and
+# /diagnostics have wait sets of their own, the status timer and watchdog get a spin of
+# their own when due): a spin_once costs 0.2-1 ms here, and against a realtime model at
+# 1 kHz one that outlasts the time to the next sample makes that answer late (measured:
+# late answers 1-1.7 % with a spin every 20 ms)
+SERVICE_PERIOD = 0.1
 IDLE_AFTER = 0.05  # s without a sample before the loop leaves the waiting to the executor
 LIVE = {"gain_scale", "enabled", "watchdog_timeout", "status_period"}
 # ranges and read-only flags (amb_model.node_parameters): the machine and dt are fixed for
@@ -185,6 +189,7 @@ class ControllerNode(Node):
         self.superseded = 0  # realtime samples dropped unanswered for a newer one
         self._t_taken: float | None = None  # monotonic [s] of the last samples taken
         self.create_service(SetBool, "~/enable", self._on_enable)
+        self._loop_publishers = LoopPublishers(self)
         self._timer = self.create_timer(self._period(), self._on_timer)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -262,9 +267,10 @@ class ControllerNode(Node):
     def run(self, executor) -> None:
         """The node's loop. While samples flow they are waited for on their own wait set
         (:class:`SubscriptionWait`: a few µs per poll against a few hundred for an
-        executor's ``spin_once`` here) and answered at once; the executor (status timer,
-        watchdog, services, parameters) is spun once every ``SERVICE_PERIOD``, right after
-        an answer (or after ``SERVICE_PERIOD`` without one). With no sample for
+        executor's ``spin_once`` here) and answered at once; the executor is spun right
+        after an answer (or after ``SERVICE_PERIOD`` without one) when the status and
+        watchdog timer is due, and once every ``SERVICE_PERIOD`` for services and
+        parameters. With no sample for
         ``IDLE_AFTER``, the loop leaves the waiting to the executor, which wakes on a sample
         too."""
         next_service = 0.0
@@ -283,9 +289,14 @@ class ControllerNode(Node):
             # right after an answer (the most time before the next sample), or when a
             # period passed without one
             now = time.monotonic()
-            if now >= next_service:
+            if now >= next_service or self._timer_due():
                 executor.spin_once(timeout_sec=0.0)
                 next_service = now + SERVICE_PERIOD
+
+    def _timer_due(self) -> bool:
+        """The status and watchdog timer is due (a spin runs it)."""
+        left = self._timer.time_until_next_call()
+        return left is not None and left <= 0
 
     def close(self) -> None:
         self._fast.close()
@@ -407,12 +418,7 @@ class ControllerNode(Node):
                            f"controller runs at dt {self.bank.dt:.6g} s ({g.dt_mismatch} "
                            "spacings differ)"))
         self._mismatch_seen = g.dt_mismatch
-        for topic in ("/amb/sensors", "/amb/currents"):
-            infos = self.get_publishers_info_by_topic(topic)
-            if len(infos) > 1:
-                who = ", ".join(sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}"
-                                       for i in infos))
-                out.append((E, f"{len(infos)} publishers on {topic} ({who})"))
+        out += [(E, text) for text in self._loop_publishers.problems()]
         if g.rejected_total:
             rej = ", ".join(f"{k} {v}" for k, v in g.rejected.items() if v)
             out.append((W, f"rejected {g.rejected_total} samples ({rej}), answered nothing"))
@@ -425,21 +431,22 @@ class ControllerNode(Node):
         return sorted(out, key=lambda e: -e[0])
 
     def _publish_status(self) -> None:
-        st = DiagnosticStatus(name="amb_controller", hardware_id="amb_controller")
+        """/diagnostics, serialized (amb_model.diagnostics_cdr): it goes out right after an
+        answer, and building the typed array would cost most of the time before the next
+        sample at 1 kHz."""
         if self.bank is None:
-            st.level, st.message = ERROR, f"not running: {self.error}"
-            st.values = [KeyValue(key="state", value="refused")]
+            level, message, values = ERROR, f"not running: {self.error}", [("state", "refused")]
         else:
             problems = self._problems()
             if problems:
-                st.level = problems[0][0]
-                st.message = "; ".join(text for _, text in problems)
+                level = problems[0][0]
+                message = "; ".join(text for _, text in problems)
             elif self._last_sample is None:
-                st.level, st.message = OK, "waiting for sensor data"
+                level, message = OK, "waiting for sensor data"
             else:
-                st.level, st.message = OK, "levitating"
+                level, message = OK, "levitating"
             g = self.gate
-            st.values = [KeyValue(key=k, value=str(v)) for k, v in (
+            values = [
                 ("state", "watchdog" if self._tripped else "running"
                  if self._last_sample is not None else "waiting"),
                 ("enabled", self.bank.enabled), ("gain_scale", self.bank.gain_scale),
@@ -455,13 +462,12 @@ class ControllerNode(Node):
                 ("loop", self._verdict),
                 # the periods the timer runs at (an accepted change is applied), [s]
                 ("status_period", self.p["status_period"]),
-                ("timer_period", self._timer.timer_period_ns * 1e-9))]
+                ("timer_period", self._timer.timer_period_ns * 1e-9)]
             self._peak[:] = 0.0
             self._saturated = 0
-        st.level = bytes([st.level])  # the message field is a byte
-        arr = DiagnosticArray(status=[st])
-        arr.header.stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(arr)
+        status = Status(level, "amb_controller", message, "amb_controller", values)
+        self._diag_pub.publish(encode_diagnostic_array(self.get_clock().now().nanoseconds,
+                                                       [status]))
 
 
 def main(args=None) -> None:

@@ -32,7 +32,7 @@ import time
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -41,8 +41,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Header
 from std_srvs.srv import Trigger
 
+from .diagnostics_cdr import Status, encode_diagnostic_array
 from .joint_state_cdr import JointStateFrame
 from .lockstep import POLICIES, TWIN_STATUS, ModelProtocol, stamp_ns
+from .loop_publishers import LoopPublishers
 from .machine import Machine
 from .node_main import run_node
 from .node_parameters import Limit, declare, refusal, usage
@@ -54,9 +56,12 @@ from .twin import ACTUATOR_LAWS, Twin
 
 MODES = ("lockstep", "realtime")
 # s between executor spins (services, parameters, speed commands; the answers and the
-# recorder acks have wait sets of their own), in both modes: a spin_once costs 0.4-1 ms here
-SERVICE_PERIOD = 0.02
-OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs levels, sent as bytes([level])
+# recorder acks have wait sets of their own), in both modes: a spin_once costs 0.2-1 ms
+# here, and one that runs past the next deadline is a realtime overrun (measured at 1 kHz:
+# 8-14 overruns in 10 s with a spin every 20 ms)
+SERVICE_PERIOD = 0.1
+OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs levels
+BUDGET_WINDOW = 1000  # the newest step times and round trips the realtime budget counts
 
 # name: (default, description)
 PARAMETERS = {
@@ -240,6 +245,7 @@ class ModelNode(Node):
         self._executor = None
         self._step_ns: list[int] = []
         self._speed_rejected = 0
+        self._loop_publishers = LoopPublishers(self)
         self._t_status = time.monotonic()
         if problems:
             self.twin, self.error = None, problems[0]
@@ -427,7 +433,7 @@ class ModelNode(Node):
     def _service(self) -> None:
         """Realtime, right after a tick (the most time before the next deadline):
         /diagnostics when due, and one executor spin (services, parameters, speed
-        commands) every SERVICE_PERIOD. A spin costs 0.4-1 ms here: at a dt below that, a
+        commands) every SERVICE_PERIOD. A spin costs 0.2-1 ms here: at a dt below that, a
         tick with a spin misses its next deadline (an overrun, counted)."""
         self._maybe_status()
         self._spin_now_and_then()
@@ -543,30 +549,15 @@ class ModelNode(Node):
 
     # ------------------------------------------------------------------ status
 
-    def _publisher_problems(self) -> tuple[str, list[str]]:
-        """"" or the ERROR sentence when /amb/sensors or /amb/currents has more than one
-        publisher (a second model or controller on this domain)."""
-        problems = []
-        for topic in ("/amb/sensors", "/amb/currents"):
-            infos = self.get_publishers_info_by_topic(topic)
-            if len(infos) > 1:
-                who = ", ".join(sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}"
-                                       for i in infos))
-                problems.append(f"{len(infos)} publishers on {topic} ({who})")
-        return "; ".join(problems), problems
-
     def _publish_status(self) -> None:
         now = time.monotonic()
         span = max(now - self._t_status, 1e-9)
         self._t_status = now
-        arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
+        stamp = self.get_clock().now().nanoseconds
         if self.twin is None:
-            arr.status = [DiagnosticStatus(
-                level=bytes([ERROR]), name=TWIN_STATUS,
-                message=f"not running: {self.error}", hardware_id="amb_model",
-                values=[KeyValue(key="state", value="idle"), KeyValue(key="fault", value="")])]
-            self._diag_pub.publish(arr)
+            self._diag_pub.publish(encode_diagnostic_array(stamp, [Status(
+                ERROR, TWIN_STATUS, f"not running: {self.error}", "amb_model",
+                [("state", "idle"), ("fault", "")])]))
             return
         rep = self.twin.report()
         hw = self.machine.name
@@ -584,16 +575,13 @@ class ModelNode(Node):
             if self.proto.state == "fault":
                 level = ERROR
                 text = f"fault (last finite state: {text})"
-            out.append(DiagnosticStatus(level=bytes([level]),
-                                        name=f"amb_model: bearing {b['bearing']}",
-                                        message=text, hardware_id=hw,
-                                        values=[KeyValue(key=k, value=str(v))
-                                                for k, v in b.items()]))
+            out.append(Status(level, f"amb_model: bearing {b['bearing']}", text, hw,
+                              b.items()))
         proto = self.proto
         steps = proto.steps - self._steps_at_status
         self._steps_at_status = proto.steps
         level, text = proto.status()
-        extra, _ = self._publisher_problems()
+        extra = "; ".join(self._loop_publishers.problems())
         if extra:
             level, text = ERROR, f"{extra}; {text}"
         if not self._stable:
@@ -606,12 +594,9 @@ class ModelNode(Node):
                   "node": self.get_fully_qualified_name(), **self._realtime_values()}
         if self._loop is not None and self._loop.started:
             level, text = self._realtime_status(level, text, values)
-        out.append(DiagnosticStatus(level=bytes([level]), name=TWIN_STATUS, message=text,
-                                    hardware_id=hw,
-                                    values=[KeyValue(key=k, value=str(v))
-                                            for k, v in values.items()]))
-        arr.status = out
-        self._diag_pub.publish(arr)
+        out.append(Status(level, TWIN_STATUS, text, hw, values.items()))
+        # serialized (amb_model.diagnostics_cdr): a typed array costs 0.5-0.7 ms here
+        self._diag_pub.publish(encode_diagnostic_array(stamp, out))
         self._speed_pub.publish(Float64(data=float(rep["speed"])))
 
     def _realtime_values(self) -> dict:
@@ -625,8 +610,8 @@ class ModelNode(Node):
         late = percentiles_us(st.take_lateness())
         proto = self.proto
         ticks = max(proto.steps - proto.skipped - proto.warmed, 1)  # realtime ticks only
-        budget = realtime_budget(self.twin.dt, self._step_ns[-2000:],
-                                 proto.round_trips[-2000:])
+        budget = realtime_budget(self.twin.dt, self._step_ns[-BUDGET_WINDOW:],
+                                 proto.round_trips[-BUDGET_WINDOW:])
         # no tick in the period (a fault, the end): no lateness keys rather than made-up 0s
         lateness = {f"lateness_{k}_us": v for k, v in late.items()}
         return {"ticks": st.ticks, "overruns": st.overruns, "lost_ticks": st.lost_ticks,

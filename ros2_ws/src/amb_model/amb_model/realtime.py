@@ -48,13 +48,24 @@ def computation_delay(mode: str) -> int:
             from None
 
 
-def percentiles_us(samples_ns, qs=(50, 99)) -> dict[str, float]:
-    """``{"p50": ..., "p99": ..., "max": ...}`` of durations [ns] in µs (empty: {})."""
-    if len(samples_ns) == 0:
+def percentiles_us(samples_ns, qs=(50, 99), scale: float = 1e-3) -> dict[str, float]:
+    """``{"p50": ..., "p99": ..., "max": ...}`` of durations [ns] in µs (empty: {});
+    ``scale`` converts the samples to µs (1e6 for seconds). The percentiles are numpy's
+    (linear interpolation between order statistics), from one sort: ``np.percentile``
+    costs 0.15 ms a call here, which the realtime status cannot spare."""
+    a = np.array(samples_ns, dtype=float)
+    n = len(a)
+    if n == 0:
         return {}
-    a = np.asarray(samples_ns, dtype=float) * 1e-3
-    out = {f"p{q}": float(np.percentile(a, q)) for q in qs}
-    out["max"] = float(a.max())
+    a.sort()
+    a *= scale
+    out = {}
+    for q in qs:
+        pos = q / 100 * (n - 1)
+        lo = int(pos)
+        hi = min(lo + 1, n - 1)
+        out[f"p{q}"] = float(a[lo] + (pos - lo) * (a[hi] - a[lo]))
+    out["max"] = float(a[-1])
     return out
 
 
@@ -80,7 +91,7 @@ def realtime_budget(dt: float, step_ns: list[int], round_trip_s: list[float]) ->
     1.25 (p99 step + p99 round trip); without a measured round trip only the step counts
     (``round_trip_measured`` False)."""
     st = percentiles_us(step_ns)
-    rt = percentiles_us([r * 1e9 for r in round_trip_s])
+    rt = percentiles_us(round_trip_s, scale=1e6)
     need_us = st.get("p99", 0.0) + rt.get("p99", 0.0)
     min_dt = 1.25 * need_us * 1e-6
     out = {"realtime_holds": bool(st) and min_dt <= dt, "realtime_min_dt": min_dt,
