@@ -69,7 +69,7 @@ def test_nonlinear_law_applies_eq6_at_the_actuator_and_is_refused_without_K_i0_c
     lin = Twin(machine, 1e-4, initial_offset=1e-4 + 0j)
     nl = Twin(machine, 1e-4, initial_offset=1e-4 + 0j, actuator_law="nonlinear")
     i = np.array([0.5, 0.0, 0.5, 0.0])
-    corr = nl._nonlinear_correction(i[0::2] + 1j * i[1::2])
+    corr = nl._nonlinear_input(i[0::2] + 1j * i[1::2]) - (i[0::2] + 1j * i[1::2])
     act = machine.magnetic_bearings[0].actuator
     ki, ks = act.coefficients
     f_nl = pair_force(act.K, act.i0, act.c, 0.5, 1e-4)
@@ -82,6 +82,30 @@ def test_nonlinear_law_applies_eq6_at_the_actuator_and_is_refused_without_K_i0_c
     d["magnetic_bearings"][0]["actuator"] = {"ki": ki, "ks": ks}
     with pytest.raises(ValueError, match=r"nonlinear needs the actuator as \{K, i0, c\}.*'A'"):
         Twin(Machine.from_dict(d), 1e-4, actuator_law="nonlinear")
+
+
+def test_the_twins_eq6_input_is_the_pair_force_law_axis_by_axis(machine):
+    """The twin's fused eq. 6 (Twin._nonlinear_input) against actuator.pair_force, the law
+    as written, at currents beyond the bias (a coil that would reverse is off), gaps
+    beyond 0.95 c (clamped) and per-axis coefficients: i_eff = (ks x - F_nl) / ki."""
+    d = yaml.safe_load(MACHINE.read_text())
+    act = d["magnetic_bearings"][1]["actuator"]
+    d["magnetic_bearings"][1]["actuator"] = {"x": dict(act), "y": {**act, "i0": 1.5 * act["i0"],
+                                                                  "c": 0.8 * act["c"]}}
+    m = Machine.from_dict(d)
+    twin = Twin(m, 1e-4, actuator_law="nonlinear")
+    axes = [a for b in m.magnetic_bearings for a in b.axis_actuators]
+    K, i0, c = (np.array([getattr(a, k) for a in axes]) for k in ("K", "i0", "c"))
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        i = rng.uniform(-2.5, 2.5, 4) * i0  # within no limit: the law alone
+        x = rng.uniform(-1.2, 1.2, 4) * c
+        twin._gap[:] = x.view(np.complex128)
+        got = twin._nonlinear_input(i.view(np.complex128)).view(np.float64)
+        xc = np.clip(x, -0.95 * c, 0.95 * c)
+        want = (twin._ks_axis * xc - pair_force(K, i0, c, i, xc)) / twin._ki_axis
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(i0).max())
+    assert twin._ks_axis[3] != twin._ks_axis[2]  # B's y axis differs from its x axis
 
 
 def test_noise_is_seeded_and_has_the_requested_rms(machine):

@@ -212,7 +212,7 @@ def test_the_nonlinear_law_per_axis_uses_each_axis_bias():
     off = 2e-7 + 3e-7j
     twin.plant.x = rigid_offset_state(twin.plant, off)
     twin._outputs()
-    corr = twin._nonlinear_correction(np.zeros(2, dtype=complex)).view(np.float64)
+    corr = twin._nonlinear_input(np.zeros(2, dtype=complex)).view(np.float64).copy()
     # i_eff = (ks x - F_nl) / ki: each axis's linear law holds to O((x/c)^2), so i_eff ~ 0
     # against the current ks x / ki that one axis's ks would stand for (the x axis's ks on
     # the y axis would leave (ks_y - ks_x) y / ki_y, 40 % of it)
@@ -234,7 +234,7 @@ def test_the_twin_clips_each_axis_at_its_own_current_limit():
         b["actuator"]["x"]["max_current"], b["actuator"]["y"]["max_current"] = 1.0, 2.5
     twin = Twin(Machine.from_dict(d), 2e-5)
     twin.step(np.array([5.0, 5.0, -5.0, -5.0]))  # A.x, A.y, B.x, B.y
-    held = twin.plant._v[twin.plant._n:twin.plant._n + 2]  # the currents held this sample
+    held = twin.plant._current  # the currents held this sample
     assert np.array_equal(held, [1.0 + 2.5j, -1.0 - 2.5j])
 
 
@@ -249,7 +249,7 @@ def test_the_auxiliary_bearing_force_goes_through_each_axis_ki():
     z = twin._gap.copy()
     f = twin._contact_force(z, np.abs(z))
     twin.step(np.zeros(4))
-    held = twin.plant._v[twin.plant._n:twin.plant._n + 2]
+    held = twin.plant._current
     ki = np.array([b.axis_coefficients[:, 0] for b in m.magnetic_bearings])  # (bearing, axis)
     want = -(f.real / ki[:, 0]) - 1j * (f.imag / ki[:, 1])
     assert held == pytest.approx(want, rel=1e-12)

@@ -36,12 +36,17 @@ def closed_form_roots(speed: float) -> np.ndarray:
     return np.roots([MASS, CN + cr, k - 1j * speed * cr])
 
 
+def by_imag(roots: np.ndarray) -> np.ndarray:
+    return roots[np.argsort(roots.imag)]
+
+
 def test_whirl_roots_match_the_jeffcott_closed_form(jeffcott):
     for speed in (0.0, 300.0, 900.0):
         s = aa.eigenvalues(jeffcott, speed, closed_loop=False)
         low = s[np.abs(s) < 1e4]
-        assert np.sort_complex(low) == pytest.approx(np.sort_complex(closed_form_roots(speed)),
-                                                     rel=1e-6)
+        # ordered by imaginary part: at rest the two roots are a conjugate pair whose real
+        # parts are equal but for round-off, which np.sort_complex would order by
+        assert by_imag(low) == pytest.approx(by_imag(closed_form_roots(speed)), rel=1e-6)
 
 
 def test_forward_whirl_goes_unstable_at_omega_n_times_one_plus_cn_over_cr(jeffcott):

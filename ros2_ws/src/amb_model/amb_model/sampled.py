@@ -215,10 +215,11 @@ class SampledPlant:
     """The plant the model node steps: held currents in, sensor voltages and node
     displacements out. Recomputes the exact step when the speed changes.
 
-    One sample is one matrix-vector product: ``[x; p]_{k+1} = F [x; i; p; 1]_k`` with
-    ``F = [[Ad, Bd, b_unbalance, b_static], [0, 0, e^{j Omega dt}, 0]]``; with supports
-    that differ in x and y, plus ``F_conj conj([x; i; p; 1]_k)`` (``F_conj`` from
-    ``Ad_conj``, ``Bd_conj``, ``b_unbalance_conj``).
+    One sample is one matrix-vector product: ``[x; p]_{k+1} = F [x; p; i; 1]_k`` with
+    ``F = [[Ad, b_unbalance, Bd, b_static], [0, e^{j Omega dt}, 0, 0]]``; with supports
+    that differ in x and y, plus ``F_conj conj([x; p; i; 1]_k)`` (``F_conj`` from
+    ``Ad_conj``, ``b_unbalance_conj``, ``Bd_conj``). The product's rows are the head
+    ``[x; p]`` of the next stacked vector, copied back in one assignment.
     """
 
     def __init__(self, machine: Machine, dt: float, speed: float = 0.0) -> None:
@@ -234,10 +235,13 @@ class SampledPlant:
         self._b_unbalance = self.sensed.B_force @ self.f_unbalance
         n, nb = self.sensed.n_states, self.sensed.B_current.shape[1]
         self._n, self._nb = n, nb
-        # stacked vector [x; i; p; 1] and the product's target [x; p]
+        # stacked vector [x; p; i; 1], its parts as views (made once: a slice costs a
+        # numpy call per step), and the product's target [x; p]
         self._v = np.zeros(n + nb + 2, dtype=complex)
-        self._v[n + nb] = 1.0
+        self._v[n] = 1.0
         self._v[-1] = 1.0
+        self._x, self._head = self._v[:n], self._v[:n + 1]
+        self._current = self._v[n + 1:n + 1 + nb]
         self._next = np.empty(n + 1, dtype=complex)
         self.t = 0.0
         self._build(speed)
@@ -247,36 +251,36 @@ class SampledPlant:
         n, nb = self._n, self._nb
         F = np.zeros((n + 1, n + nb + 2), dtype=complex)
         F[:n, :n] = s.Ad
-        F[:n, n:n + nb] = s.Bd
-        F[:n, n + nb] = s.b_unbalance
+        F[:n, n] = s.b_unbalance
+        F[:n, n + 1:n + 1 + nb] = s.Bd
         F[:n, n + nb + 1] = s.b_static
-        F[n, n + nb] = s.rotation
+        F[n, n] = s.rotation
         Fc = None
         if s.Ad_conj is not None:
             Fc = np.zeros_like(F)
             Fc[:n, :n] = s.Ad_conj
-            Fc[:n, n:n + nb] = s.Bd_conj
-            Fc[:n, n + nb] = s.b_unbalance_conj
+            Fc[:n, n] = s.b_unbalance_conj
+            Fc[:n, n + 1:n + 1 + nb] = s.Bd_conj
             self._conj_next = np.empty(n + 1, dtype=complex)
         self._step, self._F, self._F_conj = s, F, Fc
 
     @property
     def x(self) -> np.ndarray:
         """State at the current sample (a view: read it, or assign a whole new state)."""
-        return self._v[:self._n]
+        return self._x
 
     @x.setter
     def x(self, value: np.ndarray) -> None:
-        self._v[:self._n] = value
+        self._x[:] = value
 
     @property
     def phasor(self) -> complex:
         """Unbalance phasor e^{j theta} of the current sample."""
-        return complex(self._v[self._n + self._nb])
+        return complex(self._v[self._n])
 
     @phasor.setter
     def phasor(self, value: complex) -> None:
-        self._v[self._n + self._nb] = value
+        self._v[self._n] = value
 
     @property
     def speed(self) -> float:
@@ -289,14 +293,13 @@ class SampledPlant:
 
     def step(self, current: np.ndarray) -> None:
         """Advance one sample with the complex control currents ``current`` [A] held."""
-        n, v = self._n, self._v
-        v[n:n + self._nb] = current
+        v = self._v
+        self._current[:] = current
         np.dot(self._F, v, out=self._next)
         if self._F_conj is not None:
             np.dot(self._F_conj, v.conj(), out=self._conj_next)
             self._next += self._conj_next
-        v[:n] = self._next[:n]
-        v[n + self._nb] = self._next[n]
+        self._head[:] = self._next
         self.t += self.dt
 
     def voltages(self) -> np.ndarray:

@@ -44,7 +44,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .actuator import pair_force
 from .control_laws import machine_laws
 from .machine import Machine
 from .sampled import SampledPlant
@@ -157,10 +156,11 @@ class BearingWatch:
     def update(self, z: np.ndarray) -> str:
         """``z`` complex rotor displacement at each bearing's actuator node [m] (finite).
         Returns "" or the sentence of a runaway. (Runs every sample: the common case, no
-        bearing at its clearance or bound, costs three array operations.)"""
+        bearing at its clearance or bound, costs two array operations.)"""
         r = np.abs(z)
         np.maximum(self.peak_r, r, out=self.peak_r)
-        if not (r >= self._alarm).any():
+        # plain floats: on a few bearings cheaper than a numpy comparison and reduction
+        if not any(a >= b for a, b in zip(r.tolist(), self._alarm_list)):
             self.in_contact = False
             return ""
         contact = r >= self.clearance
@@ -180,6 +180,7 @@ class BearingWatch:
     def __post_init__(self) -> None:
         # the first of clearance and runaway bound per bearing: below it nothing to do
         self._alarm = np.minimum(self.clearance, self.bound)
+        self._alarm_list = self._alarm.tolist()
 
     @property
     def peak(self) -> np.ndarray:
@@ -209,6 +210,18 @@ class BearingWatch:
         self.peak_r[:] = 0.0
         self.touchdown[:] = False
         self.touchdowns[:] = 0
+
+
+class _NonlinearLaw:
+    """Eq. 6 per axis (A.x, A.y, B.x, ...) for :meth:`Twin._nonlinear_input`: for each
+    axis ``(c, i0, -0.95 c, 0.95 c, K / ki, ks / ki)`` from its actuator's ``K`` [N m^2/A^2],
+    bias ``i0`` [A] and air gap ``c`` [m] and its linearisation ``ki`` [N/A], ``ks``
+    [N/m]."""
+
+    def __init__(self, actuators, ki: np.ndarray, ks: np.ndarray) -> None:
+        self.axes = [(float(a.c), float(a.i0), -0.95 * a.c, 0.95 * a.c, a.K / k, s / k)
+                     for a, k, s in zip(actuators, ki.tolist(), ks.tolist(), strict=True)]
+        self.out = np.empty(len(self.axes))
 
 
 class Twin:
@@ -273,14 +286,9 @@ class Twin:
         ki_ks = np.array([b.axis_coefficients for b in bearings], dtype=float).reshape(-1, 2)
         self._ki_axis, self._ks_axis = ki_ks[:, 0].copy(), ki_ks[:, 1].copy()
         self._ks = self._ks_axis.reshape(-1, 2).mean(axis=1)  # per bearing: the aux default
-        if actuator_law == "nonlinear":
-            axes = [a for b in bearings for a in b.axis_actuators]
-            self._axis_coeffs = (
-                np.array([a.K for a in axes]), np.array([a.i0 for a in axes]),
-                np.array([a.c for a in axes]), self._ki_axis, self._ks_axis,
-                np.array([a.max_current or np.inf for a in axes]))
-            c_axis, lim_axis = self._axis_coeffs[2], self._axis_coeffs[5]
-            self._axis_bounds = (-lim_axis, -0.95 * c_axis, 0.95 * c_axis)
+        self._nl = (_NonlinearLaw([a for b in bearings for a in b.axis_actuators],
+                                  self._ki_axis, self._ks_axis)
+                    if actuator_law == "nonlinear" else None)
         # Rotor displacement at the actuators: the air gap of eq. 6 and the watch.
         p = self.plant.sensed.plant
         psi = p.reduction.Psi
@@ -342,6 +350,9 @@ class Twin:
         self._meas, self._gap = self._out[:self.n_bearings], self._out[self.n_bearings:]
         self._y = np.empty(2 * self.n_bearings)
         self._i = np.empty(self.n_bearings, dtype=complex)
+        self._i_axes = self._i.view(np.float64)  # views made once: each costs a call per step
+        self._meas_axes = self._meas.view(np.float64)
+        self._gap_axes = self._gap.view(np.float64)
         self.watch = BearingWatch.for_machine(machine)
         self.reset()
 
@@ -397,7 +408,7 @@ class Twin:
         """Measured displacement of sample k per axis [m] (sensor voltage / gain + noise).
         The returned array is reused by the next call."""
         y = self._y
-        np.copyto(y, self._meas.view(np.float64))  # (x0, y0, x1, y1, ...): the axis order
+        np.copyto(y, self._meas_axes)  # (x0, y0, x1, y1, ...): the axis order
         if self.sensor_noise > 0:
             y += self.rng.normal(0.0, self.sensor_noise, y.shape)
         return y
@@ -413,9 +424,8 @@ class Twin:
         (ValueError), and so is a step of a faulted twin (RuntimeError: reset it)."""
         if self.fault:
             raise RuntimeError(f"twin in fault ({self.fault}): reset it first")
-        i = self._i
-        np.copyto(i.view(np.float64), currents)  # axis pairs (x, y) -> x + j y per bearing
-        iv = i.view(np.float64)
+        i, iv = self._i, self._i_axes
+        np.copyto(iv, currents)  # axis pairs (x, y) -> x + j y per bearing
         if not np.isfinite(iv).all():
             raise ValueError(f"currents: must be finite [A], got {list(currents)}")
         if self._limit is not None:  # np.clip, without its Python layers
@@ -423,8 +433,8 @@ class Twin:
         if self.delay:
             self._queue.append(i.copy())
             i = self._queue.popleft()
-        if self.actuator_law == "nonlinear":
-            i = i + self._nonlinear_correction(i)
+        if self._nl is not None:
+            i = self._nonlinear_input(i)
         if self.watch.in_contact:  # auxiliary bearing force, as the current that gives it
             z = self._gap
             r = np.abs(z)
@@ -453,19 +463,28 @@ class Twin:
         f = np.minimum(self._k_aux * pen + self._c_aux * v_r, self._f_aux_max)
         return -np.maximum(f, 0.0) * n  # the aux bearing can push, not pull
 
-    def _nonlinear_correction(self, i: np.ndarray) -> np.ndarray:
-        """Current equivalent of eq. 6 minus eq. 7 at sample k, amplifier limit applied:
-        returns ``i_eff - i`` so that the held input is ``i_eff``. Works on the axes as
-        real pairs (x, y per bearing) through views of the complex channels."""
-        K, i0, c, ki, ks, lim = self._axis_coeffs
-        neg_lim, gap_lo, gap_hi = self._axis_bounds
-        # np.clip without its Python layers
-        ix = np.minimum(np.maximum(np.ascontiguousarray(i).view(np.float64), neg_lim), lim)
-        # the linear plant may cross the air gap; keep eq. 6 finite
-        x = np.minimum(np.maximum(self._gap.view(np.float64), gap_lo), gap_hi)
-        # the held input: -ki i_eff + ks x = F_nl  ->  i_eff = (ks x - F_nl) / ki
-        i_eff = (ks * x - pair_force(K, i0, c, ix, x)) / ki
-        return i_eff.view(np.complex128) - i
+    def _nonlinear_input(self, i: np.ndarray) -> np.ndarray:
+        """The held input under eq. 6 at sample k: per bearing (complex, x + jy) the
+        current ``i_eff`` [A] for which the linear plant's force ``-ki i_eff + ks x``
+        (eq. 7) is the pair force ``F_nl(i, x)`` of eq. 6, ``i_eff = (ks x - F_nl) / ki``,
+        axis by axis. ``i`` [A] is within the amplifier limit (:meth:`step` clips it).
+        Returns a view of a work array, valid until the next call.
+
+        Plain floats, axis by axis: on a few axes a dozen float operations each cost less
+        than as many numpy calls (measured here: 3.6 µs against 11.7 µs for 4 axes)."""
+        out = []
+        for ic, x, (c, i0, lo, hi, K_ki, ks_ki) in zip(
+                np.ascontiguousarray(i).view(np.float64).tolist(),
+                self._gap_axes.tolist(), self._nl.axes, strict=True):
+            x = lo if x < lo else hi if x > hi else x  # the linear plant may cross the gap
+            near = i0 - ic  # the coil of the +x magnet, over its air gap c - x
+            far = i0 + ic
+            near = near / (c - x) if near > 0.0 else 0.0  # a coil current cannot reverse
+            far = far / (c + x) if far > 0.0 else 0.0
+            out.append(ks_ki * x + K_ki * (far * far - near * near))  # (ks x - F_nl) / ki
+        work = self._nl.out
+        work[:] = out
+        return work.view(np.complex128)
 
     def report(self) -> dict:
         """Plain summary for diagnostics: sample, time, speed, per-bearing clearance watch."""
