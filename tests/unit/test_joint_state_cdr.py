@@ -137,6 +137,13 @@ def test_read_joint_state_in_place_through_rclpy_or_refused():
     assert (stamp, list(names), list(values)) == (NS, AXES, [])
     for junk in (b"", b"\x00\x01\x00\x00", b"\x00\x01\x00\x00" + b"\xff" * 40):
         assert read_joint_state(junk, frame) is None
+    # a nanosec of 1e9 or more is no ROS time (its stamp could not be sent back): refused,
+    # in the frame's own layout and in any other
+    own = bytearray(frame.pack(0, [0.0] * 4))
+    own[4:12] = (2**31 - 1).to_bytes(4, "little") + (4 * NS).to_bytes(4, "little")
+    assert frame.unpack(bytes(own)) is None and read_joint_state(bytes(own), frame) is None
+    typed.header.stamp.nanosec = 2 * NS
+    assert read_joint_state(serialize_message(typed), frame) is None
 
 
 def test_malformed_is_a_counted_reason_on_both_sides():

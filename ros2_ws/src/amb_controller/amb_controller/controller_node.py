@@ -281,7 +281,7 @@ class ControllerNode(Node):
                 executor.spin_once(timeout_sec=IDLE_AFTER)
                 next_service = time.monotonic() + SERVICE_PERIOD
                 continue
-            msgs = self._fast.wait(SERVICE_PERIOD)
+            msgs = self._fast.wait(self._wait_period())
             if msgs:
                 self._take(msgs)
             for arr in self._diags.take_all():  # the model's mode and dt, a few µs
@@ -292,6 +292,13 @@ class ControllerNode(Node):
             if now >= next_service or self._timer_due():
                 executor.spin_once(timeout_sec=0.0)
                 next_service = now + SERVICE_PERIOD
+
+    def _wait_period(self) -> float:
+        """How long [s] to wait for a sample: SERVICE_PERIOD, or less if the status and
+        watchdog timer falls due sooner (a watchdog_timeout below 0.2 s still trips on
+        time when the samples stop)."""
+        left = self._timer.time_until_next_call()
+        return SERVICE_PERIOD if left is None else min(SERVICE_PERIOD, max(left, 0) * 1e-9)
 
     def _timer_due(self) -> bool:
         """The status and watchdog timer is due (a spin runs it)."""

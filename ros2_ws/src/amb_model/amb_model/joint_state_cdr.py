@@ -86,10 +86,13 @@ class JointStateFrame:
         return bytes(self._buf)
 
     def unpack(self, cdr: bytes) -> tuple[int, tuple[float, ...]] | None:
-        """``(stamp [ns], values)`` when ``cdr`` is this layout (any stamp and values;
-        bytes after the message are ignored, as every CDR reader does), else None."""
+        """``(stamp [ns], values)`` when ``cdr`` is this layout (any stamp with
+        ``nanosec`` below 1e9, any values; bytes after the message are ignored, as every CDR
+        reader does), else None."""
         if (len(cdr) < self.size or cdr[:4] != self._head or cdr[12:self._at] != self._middle
                 or cdr[self._end:self.size] != self._tail):
             return None
         sec, nanosec = STAMP.unpack_from(cdr, 4)
+        if nanosec >= _NS:  # not a ROS time: for the deserializer to judge
+            return None
         return sec * _NS + nanosec, self._unpack_values(cdr, self._at)

@@ -20,7 +20,8 @@ def read_joint_state(cdr: bytes, frame: JointStateFrame
                      ) -> tuple[int, Sequence[str], Sequence[float]] | None:
     """``(stamp [ns], names, values of frame.field)`` of the message, or None when the
     bytes are not a JointState at all (malformed). ``names`` is empty when the message is
-    ``frame``'s own layout: its names are then exactly ``frame.names``."""
+    ``frame``'s own layout: its names are then exactly ``frame.names``. A stamp whose
+    ``nanosec`` is 1e9 or more is no ROS time (and could name no sample): malformed."""
     got = frame.unpack(cdr)
     if got is not None:
         return got[0], (), got[1]
@@ -29,4 +30,6 @@ def read_joint_state(cdr: bytes, frame: JointStateFrame
     except Exception:  # rclpy raises RMWError (a RuntimeError) for bytes it cannot read
         return None
     st = msg.header.stamp
+    if st.nanosec >= 1_000_000_000:
+        return None
     return st.sec * 1_000_000_000 + st.nanosec, msg.name, getattr(msg, frame.field)

@@ -160,7 +160,7 @@ class BearingWatch:
         r = np.abs(z)
         np.maximum(self.peak_r, r, out=self.peak_r)
         # plain floats: on a few bearings cheaper than a numpy comparison and reduction
-        if not any(a >= b for a, b in zip(r.tolist(), self._alarm_list)):
+        if not any(a >= b for a, b in zip(r.tolist(), self._alarm_list, strict=True)):
             self.in_contact = False
             return ""
         contact = r >= self.clearance
