@@ -21,6 +21,9 @@ TWIN = "amb_model: twin"
 CTRL = "amb_controller"
 AXIS_NAME = re.compile(r"^[A-Za-z0-9_]+\.[xy]$")  # "A.x": what a controller answers with
 NON_FINITE_WORD = re.compile(r"\b(nan|inf|infinity)\b", re.IGNORECASE)
+# s to wait at close for answers still on their way to the recording: beyond Fast DDS's
+# heartbeat period (3 s), after which a writer repeats what a reader has not acknowledged
+ANSWER_DRAIN = 5.0
 
 
 def ns(stamp) -> int:
@@ -151,23 +154,44 @@ class Bench:
         assert ks, "no samples"
         missing = sorted(set(range(ks[0], ks[-1] + 1)) - set(ks))
         assert not missing, f"samples never published: {missing[:20]} ({len(missing)})"
+        unanswered = self.unanswered(since, answered)
+        assert not unanswered, f"stepped without a recorded answer: {unanswered[:20]}"
+        return len(ks)
+
+    def unanswered(self, since: int = 0, answered: tuple[tuple[int, int], ...] | None = None
+                   ) -> list[int]:
+        """Samples recorded (but the last) whose answer is not on the recording, in the
+        ranges ``answered`` [lo, hi) (default: all), from the first answer recorded on."""
+        ks = self.sample_indices(since)
+        if not ks:
+            return []
         got = {k // self.dt_ns for k, _ in self.currents}
         # the probe records a writer only once it has matched it: answers published before
         # that (the model counts any step without one in unanswered_steps) are not checked
         first = min(self.answers, default=ks[-1] * self.dt_ns) // self.dt_ns
+        out = []
         for lo, hi in answered or ((ks[0], ks[-1]),):
             lo = max(lo, ks[0], first)
-            unanswered = [k for k in ks[:-1] if lo <= k < hi and k not in got]
-            assert not unanswered, f"stepped without a recorded answer: {unanswered[:20]}"
-        return len(ks)
+            out += [k for k in ks[:-1] if lo <= k < hi and k not in got]
+        return out
 
     def first_answer_after(self, index: int) -> int:
         """Sample index of the first answer recorded after ``currents[index]``."""
         return min(k // self.dt_ns for k, _ in self.currents[index:])
 
     def close(self) -> dict[str, int | None]:
+        """Stop the models first (their summary is the run's), then wait, while the
+        controllers live, until the recording holds the answer to every sample recorded
+        (at most ANSWER_DRAIN), then stop the rest. On a loaded host the probe's socket can
+        drop a datagram; its writer repeats it after its next heartbeat (seconds later),
+        and a writer stopped before then takes the answer with it."""
         order = sorted(self.nodes, key=lambda n: not n.module.startswith("amb_model"))
-        codes = {n.name: n.stop() for n in order}  # models first: their summary is the run's
+        codes = {n.name: n.stop() for n in order if n.module.startswith("amb_model")}
+        deadline = time.monotonic() + ANSWER_DRAIN
+        self.spin_for(0.2)
+        while self.unanswered() and time.monotonic() < deadline:
+            self.spin_for(0.1)
+        codes |= {n.name: n.stop() for n in order if not n.module.startswith("amb_model")}
         self.spin_for(0.5)  # what was sent before the stop still reaches the recording
         self.probe.close()
         return codes

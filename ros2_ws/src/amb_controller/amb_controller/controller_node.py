@@ -60,12 +60,12 @@ PARAMETERS = {
     "status_period": (0.2, "wall period of /diagnostics [s]"),
     "allow_unstable": (False, "run a law whose sampled loop at dt is unstable"),
 }
-# s between executor spins while samples flow (services, parameters; the samples and
-# /diagnostics have wait sets of their own, the status timer and watchdog get a spin of
-# their own when due): a spin_once costs 0.2-1 ms here, and against a realtime model at
-# 1 kHz one that outlasts the time to the next sample makes that answer late (measured:
-# late answers 1-1.7 % with a spin every 20 ms)
-SERVICE_PERIOD = 0.1
+# s between executor spins while samples flow (status timer, watchdog, services,
+# parameters; the samples and /diagnostics have wait sets of their own): a spin_once costs
+# 0.2-1 ms here. Not longer: a spin runs one callback, and right after an answer the next
+# sample is often the ready one (measured under load with 0.1 s: the parameter service
+# unanswered for 20 s)
+SERVICE_PERIOD = 0.02
 IDLE_AFTER = 0.05  # s without a sample before the loop leaves the waiting to the executor
 LIVE = {"gain_scale", "enabled", "watchdog_timeout", "status_period"}
 # ranges and read-only flags (amb_model.node_parameters): the machine and dt are fixed for

@@ -57,9 +57,9 @@ from .twin import ACTUATOR_LAWS, Twin
 MODES = ("lockstep", "realtime")
 # s between executor spins (services, parameters, speed commands; the answers and the
 # recorder acks have wait sets of their own), in both modes: a spin_once costs 0.2-1 ms
-# here, and one that runs past the next deadline is a realtime overrun (measured at 1 kHz:
-# 8-14 overruns in 10 s with a spin every 20 ms)
-SERVICE_PERIOD = 0.1
+# here. Not longer: a spin runs one callback, and right after a step the answer is often
+# the ready one (measured under load with 0.1 s: a parameter service unanswered for 20 s)
+SERVICE_PERIOD = 0.02
 OK, WARN, ERROR = 0, 1, 2  # diagnostic_msgs levels
 BUDGET_WINDOW = 1000  # the newest step times and round trips the realtime budget counts
 
