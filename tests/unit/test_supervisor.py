@@ -1,7 +1,9 @@
 """Stopping the twin's processes (amb_bringup.supervisor.stop_nodes): the recorders are
 stopped first and the others only once the recorders have exited, so the writers are
 still there while the recorders drain (a reliable sample lost on the way is repeated by
-its writer, and everything after it waits for that). Plain processes, no ROS."""
+its writer, and everything after it waits for that); and one node at a time (Fast DDS
+can livelock a teardown when another participant leaves at the same moment). Plain
+processes, no ROS."""
 
 from __future__ import annotations
 
@@ -56,6 +58,23 @@ def test_the_recorders_are_stopped_and_gone_before_the_writers_are_told(tmp_path
     recorders_gone = max(ev[n]["exit"] for n in ("viewer", "bag"))
     writers_told = min(ev[n]["sigint"] for n in ("controller", "model"))
     assert writers_told > recorders_gone, ev
+
+
+def test_no_two_nodes_tear_down_at_once(tmp_path):
+    log = tmp_path / "events.jsonl"
+    names = ["analysis", "viewer", "controller", "model"]
+    nodes = _start(log, dict.fromkeys(names, 0.3))
+    try:
+        codes = supervisor.stop_nodes(nodes, timeout=20.0)
+    finally:
+        for n in nodes:
+            n.kill()
+    assert codes == dict.fromkeys(names, 0)
+    ev = _events(log)
+    told = sorted(ev.values(), key=lambda e: e["sigint"])
+    assert [e["name"] for e in told] == ["viewer", "analysis", "controller", "model"]
+    for before, after in zip(told, told[1:], strict=False):
+        assert after["sigint"] > before["exit"], (before, after)
 
 
 def test_a_recorder_that_overruns_its_wait_leaves_the_writers_their_own(tmp_path):

@@ -189,30 +189,32 @@ RECORDERS = ("viewer", "bag")  # nodes that drain what is on its way when stoppe
 
 def stop_nodes(nodes: Iterable[NodeProcess], timeout: float = 10.0,
                say=None, first: Iterable[str] = RECORDERS) -> dict[str, int | None]:
-    """SIGINT to the live nodes named in ``first`` (the recorders), wait up to ``timeout``
-    s for them, then SIGINT to every other live node at once and wait up to ``timeout`` s
-    for those; past a wait, SIGUSR1 and SIGKILL what is left. Returns the exit code per
-    node name. Interrupted while it waits for the recorders (a second Ctrl-C), it still
-    sends the others their SIGINT before it lets the interruption through.
+    """Stop the live nodes one at a time, the ones named in ``first`` (the recorders)
+    first, then the others in their order: SIGINT, then up to ``timeout`` s for it to
+    exit (past that, SIGUSR1 and SIGKILL), then the next. Returns the exit code per node
+    name. Interrupted while it waits (a second Ctrl-C), it still sends the nodes not yet
+    told their SIGINT before it lets the interruption through.
 
     The recorders go first so that the writers are still there while they drain: a
     reliable sample lost on the way is repeated by its writer (within seconds), and
     everything after it waits for that; a writer stopped at the same moment never
-    repeats it."""
+    repeats it. One at a time, because Fast DDS 2.14 can livelock a participant's
+    teardown when another participant leaves at the same moment (``destroy_node`` spins
+    in ``set_listener`` while a discovery thread waits on a lock; gdb): the node then
+    ends by its teardown watchdog with exit 1 (:func:`amb_model.node_main.teardown`),
+    seen once in a CI run of the demo."""
     say = say or (lambda text: print(text, file=sys.stderr, flush=True))
     nodes = list(nodes)
     first = set(first)
-    recorders = [n for n in nodes if n.name in first]
-    writers = [n for n in nodes if n.name not in first]
+    order = [n for n in nodes if n.name in first] + [n for n in nodes if n.name not in first]
     codes = {}
+    told = 0
     try:
-        for n in recorders:
+        for n in order:
             n.signal(signal.SIGINT)
-        deadline = time.monotonic() + timeout
-        codes |= {n.name: n.finish(deadline, say) for n in recorders}
+            told += 1
+            codes[n.name] = n.finish(time.monotonic() + timeout, say)
     finally:
-        for n in writers:
+        for n in order[told:]:  # interrupted: the rest are still told
             n.signal(signal.SIGINT)
-    deadline = time.monotonic() + timeout
-    codes |= {n.name: n.finish(deadline, say) for n in writers}
     return {n.name: codes[n.name] for n in nodes}
