@@ -4,8 +4,9 @@ controller node answers a sample (same message type, QoS and executor), and noth
 Run by twin_speed.py as a process: ``python benchmarks/jointstate_pong.py
 [events|waitset|raw]`` (``waitset``: the ping is waited for on its own wait set,
 :mod:`amb_model.subscription_wait`, as the controller node waits for samples, with the
-executor spun every 0.1 s; ``raw``: the same wait set, and the messages taken and sent
-serialized, prebuilt, the way the nodes do: :mod:`amb_model.joint_state_cdr`)."""
+executor spun every 0.1 s; ``raw``: the same wait set, one message taken per wake-up
+(``SubscriptionWait.wait_one``), and the messages taken and sent serialized, prebuilt,
+the way the nodes do: :mod:`amb_model.joint_state_cdr`)."""
 
 from __future__ import annotations
 
@@ -58,8 +59,13 @@ def main() -> None:
             if fast is None:
                 executor.spin_once(timeout_sec=0.1)
                 continue
-            for msg in fast.wait(0.1):
-                (answer_raw if raw else answer)(msg)
+            if raw:  # one message per wake-up, as the nodes take them
+                msg = fast.wait_one(0.1)
+                if msg is not None:
+                    answer_raw(msg)
+            else:
+                for msg in fast.wait(0.1):
+                    answer(msg)
             if time.monotonic() >= next_spin:  # the rest of the node, now and then
                 executor.spin_once(timeout_sec=0.0)
                 next_spin = time.monotonic() + 0.1

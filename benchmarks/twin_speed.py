@@ -1,12 +1,14 @@
 """Twin speed, measured side by side in one run (prints numbers, asserts nothing):
 
+0. this host's timing floor, without ROS: how late a thread sleeping to 1 ms deadlines
+   wakes, and the gaps in which a busy process does not run (the realtime twin's floor);
 1. core step compute times: the model (measure + step, linear and nonlinear actuator law)
    and the controller bank, in-process;
 2. a bare JointState ping-pong between two processes (``benchmarks/jointstate_pong.py``:
    the same message type and QoS as the nodes), with each side waiting in rclpy's
    single-threaded executor, in the events executor, on a wait set of the one
    subscription (``waitset``: :mod:`amb_model.subscription_wait`), and on that wait set
-   with the messages taken and sent serialized, prebuilt (``raw``:
+   with the messages taken one per wake-up and sent serialized, prebuilt (``raw``:
    :mod:`amb_model.joint_state_cdr`; what the nodes do) - the topic round-trip limit;
 3. lockstep on the rig: model + controller nodes, closed-loop steps per wall second, and
    their ratio to the ``raw`` ping-pong rate of (2) (the same waiting and messages as the
@@ -47,6 +49,38 @@ RIG_1KHZ = REPO / "examples/rig_1khz.yaml"
 
 def pct(x, qs=(50, 99)) -> str:
     return ", ".join(f"p{q:g} {np.percentile(x, q):.1f}" for q in qs) + f", max {np.max(x):.1f}"
+
+
+def host_floor(seconds: float = 5.0, dt: float = 1e-3) -> dict[str, float]:
+    """This host's own timing floor, without ROS: a loop sleeping to absolute deadlines
+    ``dt`` [s] apart (``time.sleep``, as the realtime model sleeps between ticks) and how
+    late it wakes [us]; then a busy loop reading the clock for ``seconds``, and the gaps
+    [us] in which the process did not run at all
+    (:func:`amb_model.realtime.sleep_lateness`)."""
+    from amb_model.realtime import sleep_lateness
+
+    pc = time.perf_counter_ns
+    late = np.array(sleep_lateness(dt, round(seconds / dt))) * 1e-3
+    gaps, t_end = [], pc() + round(seconds * 1e9)
+    last = pc()
+    while last < t_end:
+        t = pc()
+        if t - last > 50_000:
+            gaps.append((t - last) * 1e-3)
+        last = t
+    lat = late
+    out = {"late_p50": float(np.percentile(lat, 50)), "late_p99": float(np.percentile(lat, 99)),
+           "late_p999": float(np.percentile(lat, 99.9)), "late_max": float(lat.max()),
+           "late_over_300": float(np.mean(lat > 300)), "late_over_1ms": int(np.sum(lat > 1000)),
+           "gaps_over_200": int(np.sum(np.array(gaps) > 200)),
+           "gap_max": float(max(gaps, default=0.0))}
+    print(f"  sleeping to 1 ms deadlines for {seconds:g} s: woke late by p50 "
+          f"{out['late_p50']:.0f}, p99 {out['late_p99']:.0f}, p99.9 {out['late_p999']:.0f}, "
+          f"max {out['late_max']:.0f} us; {100 * out['late_over_300']:.2f} % over 300 us, "
+          f"{out['late_over_1ms']} over 1 ms")
+    print(f"  busy for {seconds:g} s: {out['gaps_over_200']} gaps over 200 us without the CPU "
+          f"(longest {out['gap_max']:.0f} us)")
+    return out
 
 
 def core_times(machine_path: Path, dt: float, n: int = 20000) -> dict[str, float]:
@@ -118,6 +152,10 @@ def ping_pong(env: dict, tmp: Path, probe, n: int, executor: str) -> float:
             while not got or got[-1] != k:
                 if fast is None:
                     probe.executor.spin_once(timeout_sec=1.0)
+                elif raw:  # one per wake-up, as the nodes take them
+                    m = fast.wait_one(1.0)
+                    if m is not None:
+                        got.append(stamp(m))
                 else:
                     got += [stamp(m) for m in fast.wait(1.0)]
         rate = (n - 199) / (time.perf_counter() - t_start)
@@ -200,6 +238,8 @@ def main(argv: list[str] | None = None) -> int:
 
     load = Path("/proc/loadavg").read_text().split()[0]
     print(f"twin speed ({time.strftime('%Y-%m-%d %H:%M')}, load average {load})")
+    print("0. this host's timing floor (no ROS):")
+    floor = host_floor(3.0 if a.short else 10.0)
     print("1. core steps (rig_two_bearing at 2e-5 s):")
     core = core_times(RIG, 2e-5)
     tmp = Path(tempfile.mkdtemp(prefix="twin_speed_"))
@@ -237,6 +277,9 @@ def main(argv: list[str] | None = None) -> int:
             for line in r.lines():
                 print(f"  {line}")
     print("summary:")
+    print(f"  host: a 1 kHz sleep wakes > 300 us late {100 * floor['late_over_300']:.2f} % of "
+          f"the time (p99.9 {floor['late_p999']:.0f} us, {floor['late_over_1ms']} over 1 ms); "
+          "the realtime late-current target is 0.1 %")
     print(f"  model step p50 linear {core['model_linear']:.1f} us, nonlinear "
           f"{core['model_nonlinear']:.1f} us (target <= 20); controller "
           f"{core['controller']:.1f} us (target <= 15)")

@@ -71,6 +71,45 @@ def test_wait_takes_every_message_in_order_and_sleeps_only_while_none_is_in(node
     fast.close()
 
 
+def test_wait_one_takes_one_message_per_call_and_sleeps_only_while_none_is_in(node):
+    """The hot path's wait: one message per call, oldest first; a call finding one in
+    returns it at once (the wait set is ready), a call finding none sleeps its timeout."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    pub = node.create_publisher(JointState, "/wait_one_test", qos)
+    sub = node.create_subscription(JointState, "/wait_one_test", lambda _: None, qos)
+    fast = SubscriptionWait(sub, node.context)
+    deadline = time.monotonic() + 30
+    while pub.get_subscription_count() < 1:
+        assert time.monotonic() < deadline, "no discovery"
+        time.sleep(0.01)
+    t = time.monotonic()
+    assert fast.wait_one(0.2) is None  # nothing sent: the whole timeout
+    assert 0.15 < time.monotonic() - t < 2.0
+    assert fast.wait_one(0.0) is None and fast.take_one() is None
+    for k in range(3):
+        pub.publish(JointState(position=[float(k)]))
+    first = fast.wait_one(5.0)
+    assert first is not None and first.position[0] == 0.0
+    got = [first.position[0]]
+    while len(got) < 3:  # the others arrive and are taken one per call, in order
+        assert time.monotonic() < deadline, f"only {got} arrived"
+        msg = fast.wait_one(1.0)
+        if msg is not None:
+            got.append(msg.position[0])
+    assert got == [0.0, 1.0, 2.0]
+    # one waiting: a long timeout returns at once with it
+    pub.publish(JointState(position=[3.0]))
+    time.sleep(0.2)  # delivered by now (loopback)
+    t = time.monotonic()
+    msg = fast.wait_one(10.0)
+    assert msg is not None and msg.position[0] == 3.0 and time.monotonic() - t < 1.0
+    assert fast.wait_one(0.0) is None
+    fast.close()
+
+
 def test_node_processes_run_blas_on_one_thread():
     """limit_blas_threads sets both bundled OpenBLAS copies (numpy's and scipy's) at run
     time: to 2, read back 2, then to 1, read back 1 (in a fresh interpreter without

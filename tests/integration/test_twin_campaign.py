@@ -38,7 +38,11 @@ def test_controller_sigkill_lockstep_waits_with_an_error_and_a_restart_resumes_l
     c1 = b.controller(name="controller1")
     try:
         b.wait(_running(b, 300), what="300 lockstep steps")
-        k_kill = b.steps() - 20
+        # the answers the probe holds up to the first gap: those the kill cannot take back
+        # (SIGKILL takes the answers still in flight, and on a loaded host the probe can lag
+        # the loop by a hundred samples: a margin counted in model steps is not enough)
+        b.wait(lambda: b.answered_up_to() >= 200, what="200 answers recorded")
+        k_kill = b.answered_up_to()
         c1.kill()
         b.nodes.remove(c1)
         n0 = len(b.diags)

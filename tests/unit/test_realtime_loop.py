@@ -24,6 +24,7 @@ from amb_model.realtime import (
     computation_delay,
     percentiles_us,
     realtime_budget,
+    sleep_lateness,
     step_times,
 )
 from amb_model.twin import Twin
@@ -262,6 +263,29 @@ def test_percentiles_are_numpys_from_one_sort(samples, qs):
     assert percentiles_us(seconds, qs=(50,), scale=1e6)["p50"] == pytest.approx(
         float(np.percentile(a, 50)), rel=1e-12, abs=1e-9)
     assert percentiles_us([]) == {}
+
+
+def test_sleep_lateness_is_measured_from_absolute_deadlines():
+    """A fake clock whose sleeps overshoot by 70 µs, and one sleep that lasts 2.5 periods:
+    every wake-up is 70 µs late, the long one 1.57 ms; the two deadlines it slept through
+    are not slept for and count as late as they are (never against the late wake-up)."""
+    now = [1_000_000_000]
+    calls = []
+
+    def clock() -> int:
+        return now[0]
+
+    def sleep(s: float) -> None:
+        calls.append(s)
+        now[0] += round(s * 1e9) + (2_570_000 if len(calls) == 3 else 70_000)
+
+    late = sleep_lateness(1e-3, 6, clock=clock, sleep=sleep)
+    assert late == [70_000, 70_000, 2_570_000, 1_570_000, 570_000, 70_000]
+    assert len(calls) == 4  # deadlines 4 and 5 had passed: no sleep for them
+    assert calls[0] == pytest.approx(1e-3, abs=1e-12)
+    assert calls[1] == pytest.approx(1e-3 - 70e-6, abs=1e-12)  # to the deadline, not dt
+    with pytest.raises(ValueError):
+        sleep_lateness(0.0, 5)
 
 
 def test_step_times_leave_the_twin_alone():

@@ -43,3 +43,14 @@ def test_the_verdict_of_each_target_and_of_an_empty_window():
     assert "the model FAULTED: runaway: bearing A" in text
     assert "did NOT hold real time (targets missed: fault-free, rate, drift, jitter, late " \
         "currents)" in text
+
+
+def test_the_hosts_own_floor_is_printed_with_the_run():
+    res = RealtimeResult("rig", DT, 10.0, samples=10000, rate=999.5, interval_p99_us=1250.0,
+                         host={"seconds": 3.0, "late_p50_us": 80.0, "late_p99_us": 112.0,
+                               "late_max_us": 3819.0, "late_over_300": 0.0026,
+                               "late_over_dt": 0.0008})
+    line = next(x for x in res.lines() if "without ROS" in x)
+    assert "p99 112 us, max 3819 us; over 300 us 0.26 %, over a period 0.08 %" in line
+    assert "1 ms apart" in line
+    assert not any("without ROS" in x for x in RealtimeResult("rig", DT, 10.0).lines())

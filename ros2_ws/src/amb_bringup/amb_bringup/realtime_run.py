@@ -36,6 +36,7 @@ import numpy as np
 from amb_model.cdr import header_stamp_ns
 from amb_model.lockstep import TWIN_STATUS
 from amb_model.machine import Machine, MachineError
+from amb_model.realtime import sleep_lateness
 
 from . import supervisor
 
@@ -63,6 +64,9 @@ class RealtimeResult:
     interval_p99_us: float = 0.0
     interval_max_us: float = 0.0
     model: dict = field(default_factory=dict)
+    # this host without ROS, before the run: a thread sleeping to deadlines dt apart, how
+    # late it woke (amb_model.realtime.sleep_lateness); over_300 a fraction
+    host: dict = field(default_factory=dict)
     fault: str = ""  # the model's fault, if the loop ran away (answers too late, here)
     problems: list[str] = field(default_factory=list)
 
@@ -97,6 +101,14 @@ class RealtimeResult:
                     f"(dt {self.dt * 1e6:.0f} us)"]
         else:
             out.append("  no samples in the measured window: rate, drift and jitter unknown")
+        if self.host:
+            h = self.host
+            out.append(
+                f"  this host without ROS: a thread sleeping to deadlines {self.dt * 1e3:g} ms "
+                f"apart woke late by p99 {h['late_p99_us']:.0f} us, max "
+                f"{h['late_max_us']:.0f} us; over 300 us {100 * h['late_over_300']:.2f} %, "
+                f"over a period {100 * h.get('late_over_dt', 0.0):.2f} % of the time "
+                f"({h['seconds']:g} s; the twin's cycle waits on four such wake-ups)")
         if m:
             def num(key: str, fmt: str, unit: str, scale: float = 1.0) -> str:
                 try:  # a key the model did not report (no tick in its last period)
@@ -187,15 +199,31 @@ def analyse(arrivals: list[tuple[int, int]], dt: float) -> dict:
             "interval_p99_us": float(np.percentile(iv, 99)), "interval_max_us": float(iv.max())}
 
 
+def host_floor(dt: float, seconds: float) -> dict:
+    """This host's wake-up lateness without ROS (:func:`sleep_lateness`, ``seconds`` [s]
+    of deadlines ``dt`` [s] apart): p50, p99, max [µs] and the fractions of wake-ups
+    over 300 µs and over a whole period late."""
+    late = np.array(sleep_lateness(dt, max(1, round(seconds / dt))), dtype=float) * 1e-3
+    return {"seconds": seconds, "late_p50_us": float(np.percentile(late, 50)),
+            "late_p99_us": float(np.percentile(late, 99)), "late_max_us": float(late.max()),
+            "late_over_300": float(np.mean(late > 300.0)),
+            "late_over_dt": float(np.mean(late > dt * 1e6))}
+
+
 def measure(machine_path: Path, seconds: float, dt: float | None = None,
             config: Path = Path("config/nodes"), log_dir: Path | None = None,
-            settle: float = 1.0, timeout: float = 60.0, say=print) -> RealtimeResult:
-    """Run the realtime pair for ``settle`` + ``seconds`` and measure the window."""
+            settle: float = 1.0, timeout: float = 60.0, say=print,
+            host_seconds: float = 3.0) -> RealtimeResult:
+    """Run the realtime pair for ``settle`` + ``seconds`` and measure the window; before
+    it, ``host_seconds`` of this host's own wake-up lateness (:func:`host_floor`; 0: not
+    measured)."""
     machine = Machine.from_yaml(machine_path)
     dt = float(dt or machine.twin.dt or 0.0)
     if not dt > 0:
         raise MachineError(f"{machine_path}: no twin.dt; give --dt")
     res = RealtimeResult(machine=machine.name, dt=dt, seconds=seconds)
+    if host_seconds > 0:
+        res.host = host_floor(dt, host_seconds)
     common = {"machine": str(Path(machine_path).resolve()), "dt": dt}
     nodes = []
     probe = Probe()

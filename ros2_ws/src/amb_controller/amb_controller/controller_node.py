@@ -179,7 +179,7 @@ class ControllerNode(Node):
         self._model_dt: float | None = None
         diags = self.create_subscription(DiagnosticArray, "/diagnostics",
                                          self._on_diagnostics, 10)
-        self._diags = SubscriptionWait(diags, self.context)  # polled between samples
+        self._diags = SubscriptionWait(diags, self.context)  # taken every SERVICE_PERIOD
         # taken serialized (amb_model.joint_state_cdr: the model's own layout is read in
         # place, anything else by rclpy's deserializer)
         self._samples = self.create_subscription(JointState, "/amb/sensors",
@@ -267,12 +267,13 @@ class ControllerNode(Node):
     def run(self, executor) -> None:
         """The node's loop. While samples flow they are waited for on their own wait set
         (:class:`SubscriptionWait`: a few µs per poll against a few hundred for an
-        executor's ``spin_once`` here) and answered at once; the executor is spun right
-        after an answer (or after ``SERVICE_PERIOD`` without one) when the status and
-        watchdog timer is due, and once every ``SERVICE_PERIOD`` for services and
-        parameters. With no sample for
-        ``IDLE_AFTER``, the loop leaves the waiting to the executor, which wakes on a sample
-        too."""
+        executor's ``spin_once`` here) and answered at once, one per pass in lockstep (the
+        next pass takes the next without sleeping), the newest of all that are in against
+        a realtime model; the executor is spun right after an answer (or after
+        ``SERVICE_PERIOD`` without one) when the status and watchdog timer is due, and once
+        every ``SERVICE_PERIOD`` for services and parameters, with the model's
+        /diagnostics (its mode and dt) taken then too. With no sample for ``IDLE_AFTER``,
+        the loop leaves the waiting to the executor, which wakes on a sample too."""
         next_service = 0.0
         while rclpy.ok():
             now = time.monotonic()
@@ -281,29 +282,19 @@ class ControllerNode(Node):
                 executor.spin_once(timeout_sec=IDLE_AFTER)
                 next_service = time.monotonic() + SERVICE_PERIOD
                 continue
-            msgs = self._fast.wait(self._wait_period())
-            if msgs:
-                self._take(msgs)
-            for arr in self._diags.take_all():  # the model's mode and dt, a few µs
-                self._on_diagnostics(arr)
+            left = self._timer.time_until_next_call()  # [ns]; None: cancelled
+            timer_at = math.inf if left is None else now + max(left, 0) * 1e-9
+            msg = self._fast.wait_one(min(SERVICE_PERIOD, timer_at - now))
+            if msg is not None:
+                self._take([msg, *self._fast.take_all()] if self._newest_only else [msg])
             # right after an answer (the most time before the next sample), or when a
-            # period passed without one
+            # period passed without one, or when the status and watchdog timer is due
             now = time.monotonic()
-            if now >= next_service or self._timer_due():
+            if now >= next_service or now >= timer_at:
+                for arr in self._diags.take_all():  # the model's mode and dt, a few µs
+                    self._on_diagnostics(arr)
                 executor.spin_once(timeout_sec=0.0)
                 next_service = now + SERVICE_PERIOD
-
-    def _wait_period(self) -> float:
-        """How long [s] to wait for a sample: SERVICE_PERIOD, or less if the status and
-        watchdog timer falls due sooner (a watchdog_timeout below 0.2 s still trips on
-        time when the samples stop)."""
-        left = self._timer.time_until_next_call()
-        return SERVICE_PERIOD if left is None else min(SERVICE_PERIOD, max(left, 0) * 1e-9)
-
-    def _timer_due(self) -> bool:
-        """The status and watchdog timer is due (a spin runs it)."""
-        left = self._timer.time_until_next_call()
-        return left is not None and left <= 0
 
     def close(self) -> None:
         self._fast.close()

@@ -93,7 +93,23 @@ def check_vector(names: Sequence[str], values: Sequence[float], axes: list[str],
     return ""
 
 
-class ModelProtocol:
+class _Refusals:
+    """The messages refused, counted by reason in ``rejected`` (both sides of the loop)."""
+
+    rejected: dict[str, int]
+
+    @property
+    def rejected_total(self) -> int:
+        return sum(self.rejected.values())
+
+    def reject(self, reason: str) -> str:
+        """Count a message refused before it could be read (``malformed``); returns the
+        reason."""
+        self.rejected[reason] += 1
+        return reason
+
+
+class ModelProtocol(_Refusals):
     """The model side. ``names`` the axes, ``dt`` [s] the sample period, ``mode``
     lockstep | realtime, ``on_missing_current`` wait | zero | hold, ``current_timeout``
     [s], ``recorders`` (int >= 0), ``recorder_window`` [samples], ``republish_period``
@@ -181,20 +197,10 @@ class ModelProtocol:
         return self.k * self.dt_ns
 
     @property
-    def rejected_total(self) -> int:
-        return sum(self.rejected.values())
-
-    @property
     def done(self) -> bool:
         return self.max_steps > 0 and self.steps >= self.max_steps
 
     # ------------------------------------------------------------------ what arrives
-
-    def reject(self, reason: str) -> str:
-        """Count a message refused before it could be read (``malformed``); returns the
-        reason."""
-        self.rejected[reason] += 1
-        return reason
 
     def on_currents(self, stamp: int, names: Sequence[str], values: Sequence[float]) -> str:
         """A currents message; returns its fate: ``accepted``, ``late``, ``repeat`` or the
@@ -488,7 +494,7 @@ class ModelProtocol:
                 "recorder_lag": self.recorder_lag(self.k)[1]}
 
 
-class SampleGate:
+class SampleGate(_Refusals):
     """The controller side: sorts each sample heard. ``axes`` the names, ``dt`` [s] the
     controller's own period. A sample is ``new`` (step the laws), a ``repeat`` of the
     one answered last (answer it again, do not step), or refused with a reason:
@@ -516,15 +522,6 @@ class SampleGate:
 
     def forget(self) -> None:
         self.last = None
-
-    @property
-    def rejected_total(self) -> int:
-        return sum(self.rejected.values())
-
-    def reject(self, reason: str) -> str:
-        """Count a sample refused before it could be read (``malformed``)."""
-        self.rejected[reason] += 1
-        return reason
 
     def check(self, stamp: int, names: Sequence[str], values: Sequence[float]) -> str:
         """``new`` (the values are in :attr:`y`), ``repeat`` or the reason."""

@@ -423,7 +423,10 @@ class ModelNode(Node):
                             sleep=self._wait_answers)
 
     def _wait_answers(self, timeout: float) -> None:
-        for msg in self._answers.wait(timeout):
+        """Sleep up to ``timeout`` [s] for an answer and take one (the next call takes the
+        next one, without sleeping)."""
+        msg = self._answers.wait_one(timeout)
+        if msg is not None:
             self._on_currents(msg)
 
     def _poll_answers(self, _timeout: float = 0.0) -> None:
@@ -438,10 +441,16 @@ class ModelNode(Node):
         self._maybe_status()
         self._spin_now_and_then()
 
+    def _take_acks(self) -> None:
+        for msg in self._acks.take_all():
+            self._on_ack(msg)
+
     def _spin_now_and_then(self) -> None:
-        """One executor spin when SERVICE_PERIOD has passed since the last."""
+        """One executor spin, and the recorder acks taken, when SERVICE_PERIOD has passed
+        since the last."""
         now = time.monotonic()
         if now >= self._next_service:
+            self._take_acks()
             self._executor.spin_once(timeout_sec=0.0)
             self._clock_heard = self._clock_pub.get_subscription_count() > 0
             self._next_service = now + SERVICE_PERIOD
@@ -465,12 +474,13 @@ class ModelNode(Node):
         """One pass of the lockstep loop, one sample when the answers come: the protocol's
         actions follow one another (step with the answer, publish the next sample), then
         the housekeeping is done while the controller computes its answer (the recorder
-        acks that have arrived, /diagnostics when due, an executor spin every
-        SERVICE_PERIOD for services, parameters and speed commands), then the wait for
-        the answer on its own wait set (taking whatever answers have arrived: a model
-        stepping without waiting, ``on_missing_current`` zero or hold with a silent
-        controller, still hears a controller that comes back), or a spin when the
-        protocol waits for something else (fault, done, the handshake, the recorders).
+        acks that have arrived, each pass when recorders are waited for, /diagnostics when
+        due, an executor spin every SERVICE_PERIOD for services, parameters and speed
+        commands), then the wait for the answer on its own wait set (taking one answer per
+        pass, the next without sleeping: a model stepping without waiting,
+        ``on_missing_current`` zero or hold with a silent controller, still hears a
+        controller that comes back), or a spin when the protocol waits for something else
+        (fault, done, the handshake, the recorders).
         The start condition (:meth:`_lockstep_ready`) is asked only before the start."""
         action, wait = "idle", 0.0
         for _ in range(3):  # at most step, publish, and what comes next
@@ -485,8 +495,8 @@ class ModelNode(Node):
                     proto.out = False
                 return
             break
-        for msg in self._acks.take_all():
-            self._on_ack(msg)
+        if proto.n_recorders:  # the flow control needs them now (else: with the spin)
+            self._take_acks()
         self._maybe_status()
         self._spin_now_and_then()
         if action == "wait" and proto.started and proto.out:

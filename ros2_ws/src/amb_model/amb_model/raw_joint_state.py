@@ -12,6 +12,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from .joint_state_cdr import JointStateFrame
+from .lockstep import stamp_ns
 
 __all__ = ["read_joint_state"]
 
@@ -32,4 +33,4 @@ def read_joint_state(cdr: bytes, frame: JointStateFrame
     st = msg.header.stamp
     if st.nanosec >= 1_000_000_000:
         return None
-    return st.sec * 1_000_000_000 + st.nanosec, msg.name, getattr(msg, frame.field)
+    return stamp_ns(st.sec, st.nanosec), msg.name, getattr(msg, frame.field)

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["COMPUTATION_DELAY", "DeadlineLoop", "TickStats", "computation_delay",
-           "percentiles_us", "realtime_budget", "step_times"]
+           "percentiles_us", "realtime_budget", "sleep_lateness", "step_times"]
 
 COMPUTATION_DELAY = {"lockstep": 0, "realtime": 1}  # samples between a sample and its current
 
@@ -66,6 +66,27 @@ def percentiles_us(samples_ns, qs=(50, 99), scale: float = 1e-3) -> dict[str, fl
         hi = min(lo + 1, n - 1)
         out[f"p{q}"] = float(a[lo] + (pos - lo) * (a[hi] - a[lo]))
     out["max"] = float(a[-1])
+    return out
+
+
+def sleep_lateness(dt: float, n: int, *, clock: Callable[[], int] = time.perf_counter_ns,
+                   sleep: Callable[[float], None] = time.sleep) -> list[int]:
+    """How late [ns] a thread sleeping to ``n`` absolute deadlines ``dt`` [s] apart wakes
+    (``sleep`` [s] until each deadline of ``clock`` [ns]; a deadline already past is not
+    slept for, and its lateness counted as it is): this host's own timing floor, without
+    ROS. A realtime twin's cycle waits on four such wake-ups (a DDS receive thread and the
+    node's thread in each process), so it cannot be more punctual than this."""
+    step = round(float(dt) * 1e9)
+    if step < 1 or n < 0:
+        raise ValueError(f"sleep_lateness: dt must be >= 1 ns and n >= 0, got {dt!r}, {n!r}")
+    t0 = clock()
+    out = []
+    for k in range(1, n + 1):
+        deadline = t0 + k * step
+        wait = deadline - clock()
+        if wait > 0:
+            sleep(wait * 1e-9)
+        out.append(clock() - deadline)
     return out
 
 

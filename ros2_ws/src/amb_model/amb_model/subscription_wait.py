@@ -28,13 +28,20 @@ class SubscriptionWait:
 
     :meth:`take_all` returns what has arrived, oldest first (no waiting); :meth:`wait`
     sleeps up to ``timeout`` [s] for the first message (or SIGINT), then takes all that
-    are in. :meth:`close` releases the wait set (not the subscription, which belongs to
-    its node)."""
+    are in; :meth:`wait_one` sleeps the same way and takes one. :meth:`close` releases the
+    wait set (not the subscription, which belongs to its node)."""
 
     def __init__(self, subscription: Subscription, context) -> None:
         self.sub = subscription
         self._wait_set = _rclpy.WaitSet(1, 1, 0, 0, 0, 0, context.handle)
         self._sigint = SignalHandlerGuardCondition(context=context)
+
+    def take_one(self):
+        """The oldest message that has arrived, or None."""
+        sub = self.sub
+        with sub.handle:
+            info = sub.handle.take_message(sub.msg_type, sub.raw)
+        return None if info is None else info[0]
 
     def take_all(self) -> list:
         """Every message that has arrived, oldest first; [] when none."""
@@ -47,19 +54,34 @@ class SubscriptionWait:
                     return out
                 out.append(info[0])
 
-    def wait(self, timeout: float) -> list:
-        """Sleep up to ``timeout`` [s] (0: do not sleep) until a message arrives or SIGINT
-        comes, then :meth:`take_all`."""
-        out = self.take_all()
-        if out or timeout <= 0:
-            return out
+    def _sleep(self, timeout: float) -> None:
+        """``rcl_wait`` on the subscription and SIGINT for up to ``timeout`` [s]; it returns
+        at once when a message is already in."""
         ws = self._wait_set
         ws.clear_entities()
         with self.sub.handle, self._sigint.handle:
             ws.add_subscription(self.sub.handle)
             ws.add_guard_condition(self._sigint.handle)
             ws.wait(round(timeout * 1e9))
+
+    def wait(self, timeout: float) -> list:
+        """Sleep up to ``timeout`` [s] (0: do not sleep) until a message arrives or SIGINT
+        comes, then :meth:`take_all`."""
+        out = self.take_all()
+        if out or timeout <= 0:
+            return out
+        self._sleep(timeout)
         return self.take_all()
+
+    def wait_one(self, timeout: float):
+        """The oldest message, after sleeping up to ``timeout`` [s] (0: do not sleep) for one
+        to arrive; None if none came (or SIGINT). The hot path's wait: no take before the
+        sleep (the wait set is ready at once when a message is in) and none after the one
+        message (the others, if any, are taken by the next call, which does not sleep):
+        each empty take costs 5-15 µs here, on the path from an arrival to the answer."""
+        if timeout > 0:
+            self._sleep(timeout)
+        return self.take_one()
 
     def close(self) -> None:
         """Release the wait set, then its guard condition (the container before what it
