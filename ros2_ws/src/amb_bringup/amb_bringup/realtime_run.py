@@ -137,34 +137,38 @@ class RealtimeResult:
 
 
 class Probe:
-    """Receives every sample (monotonic arrival time, stamp) and the model's status."""
+    """Receives every sample (monotonic arrival time, stamp) and the model's status.
+
+    The probe shares the two cores with the pair it measures, so it waits on its own
+    wait sets (:class:`amb_model.subscription_wait.SubscriptionWait`, a few µs per sample
+    against about 70 for an executor's ``spin_once`` here) and reads each sample's stamp
+    from its serialized header; /diagnostics is taken every 50 ms."""
+
+    DIAG_PERIOD = 0.05  # s between takes of /diagnostics
 
     def __init__(self) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.experimental import EventsExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rclpy.signals import SignalHandlerOptions
         from sensor_msgs.msg import JointState
+
+        from amb_model.subscription_wait import SubscriptionWait
 
         self.rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node("amb_realtime_probe", context=self.context)
-        self.executor = EventsExecutor(context=self.context)  # spin_once only
-        self.executor.add_node(self.node)
         self.arrivals: list[tuple[int, int]] = []  # (monotonic ns, stamp ns)
         self.status: dict[str, str] = {}
         self.faults: list[str] = []
-        # raw: the stamp is read from the serialized header (the probe shares the two
-        # cores with the pair it measures; deserializing every sample costs them time)
-        self.node.create_subscription(
-            JointState, "/amb/sensors", self._on_sample,
+        samples = self.node.create_subscription(
+            JointState, "/amb/sensors", lambda _: None,
             QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE), raw=True)
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 50)
-
-    def _on_sample(self, data: bytes) -> None:
-        self.arrivals.append((time.monotonic_ns(), header_stamp_ns(data)))
+        diags = self.node.create_subscription(DiagnosticArray, "/diagnostics",
+                                              lambda _: None, 50)
+        self._samples = SubscriptionWait(samples, self.context)
+        self._diags = SubscriptionWait(diags, self.context)
 
     def _on_diag(self, arr) -> None:
         for s in arr.status:
@@ -174,11 +178,22 @@ class Probe:
                     self.faults.append(self.status["fault"])
 
     def spin_for(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.01)
+        """Record the samples as they arrive for ``seconds`` [s] of wall time."""
+        now = time.monotonic()
+        end, next_diag = now + seconds, now
+        while now < end:
+            cdr = self._samples.wait_one(min(self.DIAG_PERIOD, end - now))
+            if cdr is not None:
+                self.arrivals.append((time.monotonic_ns(), header_stamp_ns(cdr)))
+            now = time.monotonic()
+            if now >= next_diag:
+                for arr in self._diags.take_all():
+                    self._on_diag(arr)
+                next_diag = now + self.DIAG_PERIOD
 
     def close(self) -> None:
+        self._samples.close()
+        self._diags.close()
         self.node.destroy_node()
         self.rclpy.try_shutdown(context=self.context)
 
