@@ -175,17 +175,6 @@ class Bench:
             out += [k for k in ks[:-1] if lo <= k < hi and k not in got]
         return out
 
-    def answered_up_to(self) -> int:
-        """The first sample index, from the first answer recorded on, whose answer is not
-        on the recording yet (0 before any answer)."""
-        got = {k // self.dt_ns for k, _ in self.currents}
-        if not got:
-            return 0
-        k = min(got)
-        while k in got:
-            k += 1
-        return k
-
     def first_answer_after(self, index: int) -> int:
         """Sample index of the first answer recorded after ``currents[index]``."""
         return min(k // self.dt_ns for k, _ in self.currents[index:])

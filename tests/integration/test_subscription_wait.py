@@ -27,19 +27,28 @@ def node():
     rclpy.try_shutdown(context=ctx)
 
 
-def test_wait_takes_every_message_in_order_and_sleeps_only_while_none_is_in(node):
+def _matched(node, topic: str, callback):
+    """A JointState publisher and a SubscriptionWait on ``topic`` (the subscription's
+    executor callback ``callback``), once they have matched."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-    pub = node.create_publisher(JointState, "/wait_test", qos)
-    by_executor = []
-    sub = node.create_subscription(JointState, "/wait_test", by_executor.append, qos)
-    fast = SubscriptionWait(sub, node.context)
+    pub = node.create_publisher(JointState, topic, qos)
+    sub = node.create_subscription(JointState, topic, callback, qos)
     deadline = time.monotonic() + 30
     while pub.get_subscription_count() < 1:
         assert time.monotonic() < deadline, "no discovery"
         time.sleep(0.01)
+    return pub, SubscriptionWait(sub, node.context)
+
+
+def test_wait_takes_every_message_in_order_and_sleeps_only_while_none_is_in(node):
+    from sensor_msgs.msg import JointState
+
+    by_executor = []
+    pub, fast = _matched(node, "/wait_test", by_executor.append)
+    deadline = time.monotonic() + 30
     t = time.monotonic()
     assert fast.wait(0.2) == []  # nothing sent: it sleeps the whole timeout
     assert 0.15 < time.monotonic() - t < 2.0
@@ -74,17 +83,10 @@ def test_wait_takes_every_message_in_order_and_sleeps_only_while_none_is_in(node
 def test_wait_one_takes_one_message_per_call_and_sleeps_only_while_none_is_in(node):
     """The hot path's wait: one message per call, oldest first; a call finding one in
     returns it at once (the wait set is ready), a call finding none sleeps its timeout."""
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-    pub = node.create_publisher(JointState, "/wait_one_test", qos)
-    sub = node.create_subscription(JointState, "/wait_one_test", lambda _: None, qos)
-    fast = SubscriptionWait(sub, node.context)
+    pub, fast = _matched(node, "/wait_one_test", lambda _: None)
     deadline = time.monotonic() + 30
-    while pub.get_subscription_count() < 1:
-        assert time.monotonic() < deadline, "no discovery"
-        time.sleep(0.01)
     t = time.monotonic()
     assert fast.wait_one(0.2) is None  # nothing sent: the whole timeout
     assert 0.15 < time.monotonic() - t < 2.0
@@ -100,12 +102,16 @@ def test_wait_one_takes_one_message_per_call_and_sleeps_only_while_none_is_in(no
         if msg is not None:
             got.append(msg.position[0])
     assert got == [0.0, 1.0, 2.0]
-    # one waiting: a long timeout returns at once with it
-    pub.publish(JointState(position=[3.0]))
-    time.sleep(0.2)  # delivered by now (loopback)
-    t = time.monotonic()
-    msg = fast.wait_one(10.0)
-    assert msg is not None and msg.position[0] == 3.0 and time.monotonic() - t < 1.0
+    # three waiting: each call, with a long timeout, returns at once with the next (one
+    # left behind by the take before makes the wait set ready)
+    for k in range(3, 6):
+        pub.publish(JointState(position=[float(k)]))
+    time.sleep(0.3)  # delivered by now (loopback)
+    for k in range(3, 6):
+        t = time.monotonic()
+        msg = fast.wait_one(10.0)
+        assert msg is not None and msg.position[0] == float(k)
+        assert time.monotonic() - t < 1.0
     assert fast.wait_one(0.0) is None
     fast.close()
 

@@ -38,11 +38,6 @@ def test_controller_sigkill_lockstep_waits_with_an_error_and_a_restart_resumes_l
     c1 = b.controller(name="controller1")
     try:
         b.wait(_running(b, 300), what="300 lockstep steps")
-        # the answers the probe holds up to the first gap: those the kill cannot take back
-        # (SIGKILL takes the answers still in flight, and on a loaded host the probe can lag
-        # the loop by a hundred samples: a margin counted in model steps is not enough)
-        b.wait(lambda: b.answered_up_to() >= 200, what="200 answers recorded")
-        k_kill = b.answered_up_to()
         c1.kill()
         b.nodes.remove(c1)
         n0 = len(b.diags)
@@ -67,7 +62,12 @@ def test_controller_sigkill_lockstep_waits_with_an_error_and_a_restart_resumes_l
         assert last["unanswered_steps"] == "0" and int(last["missing"]) == 1
     finally:
         codes = b.close()
-    n = b.assert_lossless(answered=((0, k_kill), (b.first_answer_after(i_restart), 10**9)))
+    # SIGKILL takes the answers still in flight with it, and on a loaded host the probe can
+    # lag the loop by a hundred samples: what must hold is that the first controller's
+    # answers on the recording have no hole (only a tail can be lost), nor the second's
+    top = max(k // b.dt_ns for k, _ in b.currents[:i_restart])
+    assert top >= 100, f"only {top} answers of the first controller recorded"
+    n = b.assert_lossless(answered=((0, top + 1), (b.first_answer_after(i_restart), 10**9)))
     assert not b.bad, b.bad[:5]
     assert codes["model"] == 0, model.output()
     print(f"outcome: waited at sample {k_wait} ({len(frozen)} ERROR statuses, sample frozen), "

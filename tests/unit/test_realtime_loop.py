@@ -266,9 +266,9 @@ def test_percentiles_are_numpys_from_one_sort(samples, qs):
 
 
 def test_sleep_lateness_is_measured_from_absolute_deadlines():
-    """A fake clock whose sleeps overshoot by 70 µs, and one sleep that lasts 2.5 periods:
-    every wake-up is 70 µs late, the long one 1.57 ms; the two deadlines it slept through
-    are not slept for and count as late as they are (never against the late wake-up)."""
+    """A fake clock whose sleeps overshoot by 70 µs, and one that overshoots by 2.57 ms:
+    every wake-up is 70 µs late, the long one 2.57 ms; the two deadlines it slept through
+    are not slept for and count as late as they are (1.57 and 0.57 ms)."""
     now = [1_000_000_000]
     calls = []
 

@@ -282,19 +282,25 @@ class ControllerNode(Node):
                 executor.spin_once(timeout_sec=IDLE_AFTER)
                 next_service = time.monotonic() + SERVICE_PERIOD
                 continue
-            left = self._timer.time_until_next_call()  # [ns]; None: cancelled
-            timer_at = math.inf if left is None else now + max(left, 0) * 1e-9
-            msg = self._fast.wait_one(min(SERVICE_PERIOD, timer_at - now))
+            left = self._timer.time_until_next_call()  # [ns] of the node's clock
+            wait = SERVICE_PERIOD if left is None else min(SERVICE_PERIOD, left * 1e-9)
+            msg = self._fast.wait_one(wait)
             if msg is not None:
                 self._take([msg, *self._fast.take_all()] if self._newest_only else [msg])
             # right after an answer (the most time before the next sample), or when a
-            # period passed without one, or when the status and watchdog timer is due
+            # period passed without one, or when the status and watchdog timer is due (on
+            # its own clock: with use_sim_time it is not the monotonic one)
             now = time.monotonic()
-            if now >= next_service or now >= timer_at:
+            if now >= next_service or self._timer_due():
                 for arr in self._diags.take_all():  # the model's mode and dt, a few µs
                     self._on_diagnostics(arr)
                 executor.spin_once(timeout_sec=0.0)
                 next_service = now + SERVICE_PERIOD
+
+    def _timer_due(self) -> bool:
+        """The status and watchdog timer is due (a spin runs it)."""
+        left = self._timer.time_until_next_call()
+        return left is not None and left <= 0
 
     def close(self) -> None:
         self._fast.close()

@@ -238,7 +238,9 @@ class ModelNode(Node):
         acks = self.create_subscription(
             Header, "/amb/recorder_ack", self._on_ack,
             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
-        self._acks = SubscriptionWait(acks, self.context)  # polled by the lockstep loop
+        # taken by the lockstep loop: each pass when recorders are waited for, else every
+        # SERVICE_PERIOD
+        self._acks = SubscriptionWait(acks, self.context)
         self.create_subscription(Float64, "/amb/speed_command", self._on_speed_command, 10)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self._loop: DeadlineLoop | None = None
@@ -430,7 +432,8 @@ class ModelNode(Node):
             self._on_currents(msg)
 
     def _poll_answers(self, _timeout: float = 0.0) -> None:
-        """Take the answers that have arrived (the deadline loop's poll: no waiting)."""
+        """Take an answer that has arrived (the deadline loop's poll: no waiting; realtime
+        keeps only the newest answer, depth 1)."""
         self._wait_answers(0.0)
 
     def _service(self) -> None:
@@ -446,11 +449,13 @@ class ModelNode(Node):
             self._on_ack(msg)
 
     def _spin_now_and_then(self) -> None:
-        """One executor spin, and the recorder acks taken, when SERVICE_PERIOD has passed
-        since the last."""
+        """One executor spin when SERVICE_PERIOD has passed since the last, and in lockstep
+        the recorder acks taken then (realtime never waits on recorders: there the
+        executor takes them, and the slot after a tick stays as short as it can)."""
         now = time.monotonic()
         if now >= self._next_service:
-            self._take_acks()
+            if self._loop is None:
+                self._take_acks()
             self._executor.spin_once(timeout_sec=0.0)
             self._clock_heard = self._clock_pub.get_subscription_count() > 0
             self._next_service = now + SERVICE_PERIOD
