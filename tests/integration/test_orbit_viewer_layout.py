@@ -16,6 +16,7 @@ pytest.importorskip("rclpy")
 
 import ros_harness as rh  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
 
 from amb_model.machine import Machine  # noqa: E402
 
@@ -28,6 +29,10 @@ def test_recording_has_traces_currents_and_clearance_circles(tmp_path):
     env = rh.ros_env(tmp_path, dom)
     probe = rh.Probe(dom)
     currents = probe.record(JointState, "/amb/currents", keep=lambda m: list(m.effort))
+    # the viewer's recorder acks: the newest sample it has stored [ns]
+    acks = probe.record(Header, "/amb/recorder_ack",
+                        keep=lambda m: m.stamp.sec * 1_000_000_000 + m.stamp.nanosec)
+    last = round((n - 1) * Machine.from_yaml(rh.MACHINE).twin.dt * 1e9)  # sample n - 1
     rrd = tmp_path / "out" / "orbits.rrd"
     viewer = rh.NodeProcess("amb_analysis.orbit_viewer",
                             {"output": str(rrd), "machine": str(rh.MACHINE)}, tmp_path, env)
@@ -43,6 +48,13 @@ def test_recording_has_traces_currents_and_clearance_circles(tmp_path):
                                {"machine": str(rh.MACHINE), "max_steps": n, "min_subscribers": 2,
                                 "initial_offset": [1e-4, -1e-4]}, tmp_path, env)
         probe.spin_until(lambda: len(currents) >= n, 120, "currents", watch=(model, viewer))
+        # the model does not wait for this viewer (recorders 0): it is stopped only once it
+        # has acknowledged the last sample (a stop drops what it has not taken yet), and
+        # its answers, on the other topic, get half a second more
+        probe.spin_until(lambda: bool(acks) and max(acks) >= last, 120,
+                         "the viewer's ack of the last sample", watch=(model, viewer))
+        end = time.monotonic() + 0.5
+        probe.spin_until(lambda: time.monotonic() > end, 5, "the viewer's last answers")
     finally:
         codes = [p.stop() for p in (model, viewer, ctrl) if p]
         probe.close()

@@ -34,6 +34,7 @@ from std_msgs.msg import Float64
 from amb_model.machine import Machine
 from amb_model.node_main import run_node
 from amb_model.node_parameters import Limit, declare, usage
+from amb_model.subscription_wait import SubscriptionWait
 
 from .orbit_layout import (
     OrbitTraces,
@@ -46,6 +47,8 @@ from .orbit_layout import (
     web_viewer_url,
 )
 from .recorder_ack import SENSOR_QOS, RecorderAck
+
+BACKLOG_TAKE = 1000  # messages an executor callback takes behind its own, at most
 
 PARAMETERS = {
     "output": ("out/orbits.rrd", ".rrd file, 'spawn' (native viewer) or 'web' (127.0.0.1)"),
@@ -182,10 +185,31 @@ class OrbitViewer(Node):
         self._speeds: list[tuple[float, float]] = []
         self._t_last = 0.0
         self.recorder = RecorderAck(self, str(p["recorder_name"]), str(p["summary_path"]))
-        self.create_subscription(JointState, "/amb/sensors", self._on_sample, SENSOR_QOS)
-        self.create_subscription(JointState, "/amb/currents", self._on_current, SENSOR_QOS)
+        # each executor callback takes the backlog behind its message too (up to
+        # BACKLOG_TAKE): a spin costs 0.2-1 ms here, a take 40 µs, and one message per spin
+        # held the viewer to about 1300 samples/s, below the lockstep rate, with the
+        # currents starved while samples were queued (the executor serves the first ready)
+        sensors = self.create_subscription(JointState, "/amb/sensors",
+                                           self._take_with(self._on_sample), SENSOR_QOS)
+        currents = self.create_subscription(JointState, "/amb/currents",
+                                            self._take_with(self._on_current), SENSOR_QOS)
+        self._backlogs = {self._on_sample: SubscriptionWait(sensors, self.context),
+                          self._on_current: SubscriptionWait(currents, self.context)}
         self.create_subscription(Float64, "/amb/speed", self._on_speed, 10)
         self.create_timer(1.0 / float(p["flush_rate"]), self._on_timer)
+
+    def _take_with(self, handle):
+        """The executor callback of one subscription: ``handle`` its message, then the
+        messages queued behind it, oldest first, at most BACKLOG_TAKE."""
+        def callback(msg: JointState) -> None:
+            handle(msg)
+            backlog = self._backlogs[handle]
+            for _ in range(BACKLOG_TAKE):
+                more = backlog.take_one()
+                if more is None:
+                    return
+                handle(more)
+        return callback
 
     def _on_sample(self, msg: JointState) -> None:
         st = msg.header.stamp
@@ -241,6 +265,8 @@ class OrbitViewer(Node):
             log_speed(self.rec, s[:, 0], s[:, 1])
 
     def close(self) -> None:
+        for backlog in getattr(self, "_backlogs", {}).values():
+            backlog.close()
         self.flush()
         self.recorder.close()
         self.rec.flush(timeout_sec=5.0)  # never hang the shutdown on a stuck sink
