@@ -52,15 +52,14 @@ def pct(x, qs=(50, 99)) -> str:
 
 
 def host_floor(seconds: float = 5.0, dt: float = 1e-3) -> dict[str, float]:
-    """This host's own timing floor, without ROS: a loop sleeping to absolute deadlines
-    ``dt`` [s] apart (``time.sleep``, as the realtime model sleeps between ticks) and how
-    late it wakes [us]; then a busy loop reading the clock for ``seconds``, and the gaps
-    [us] in which the process did not run at all
-    (:func:`amb_model.realtime.sleep_lateness`)."""
-    from amb_model.realtime import sleep_lateness
+    """This host's own timing floor, without ROS: how late a thread sleeping to absolute
+    deadlines ``dt`` [s] apart wakes (:func:`amb_bringup.realtime_run.host_floor`, the
+    realtime leg's own measure), then a busy loop reading the clock for ``seconds``, and the
+    gaps [us] in which the process did not run at all."""
+    from amb_bringup.realtime_run import host_floor as sleep_floor
 
+    out = sleep_floor(dt, seconds)
     pc = time.perf_counter_ns
-    late = np.array(sleep_lateness(dt, round(seconds / dt))) * 1e-3
     gaps, t_end = [], pc() + round(seconds * 1e9)
     last = pc()
     while last < t_end:
@@ -68,16 +67,12 @@ def host_floor(seconds: float = 5.0, dt: float = 1e-3) -> dict[str, float]:
         if t - last > 50_000:
             gaps.append((t - last) * 1e-3)
         last = t
-    lat = late
-    out = {"late_p50": float(np.percentile(lat, 50)), "late_p99": float(np.percentile(lat, 99)),
-           "late_p999": float(np.percentile(lat, 99.9)), "late_max": float(lat.max()),
-           "late_over_300": float(np.mean(lat > 300)), "late_over_1ms": int(np.sum(lat > 1000)),
-           "gaps_over_200": int(np.sum(np.array(gaps) > 200)),
-           "gap_max": float(max(gaps, default=0.0))}
-    print(f"  sleeping to 1 ms deadlines for {seconds:g} s: woke late by p50 "
-          f"{out['late_p50']:.0f}, p99 {out['late_p99']:.0f}, p99.9 {out['late_p999']:.0f}, "
-          f"max {out['late_max']:.0f} us; {100 * out['late_over_300']:.2f} % over 300 us, "
-          f"{out['late_over_1ms']} over 1 ms")
+    out |= {"gaps_over_200": int(np.sum(np.array(gaps) > 200)),
+            "gap_max": float(max(gaps, default=0.0))}
+    print(f"  sleeping to {dt * 1e3:g} ms deadlines for {seconds:g} s: woke late by p50 "
+          f"{out['late_p50_us']:.0f}, p99 {out['late_p99_us']:.0f}, max "
+          f"{out['late_max_us']:.0f} us; {100 * out['late_over_300']:.2f} % over 300 us, "
+          f"{100 * out['late_over_dt']:.2f} % over a period")
     print(f"  busy for {seconds:g} s: {out['gaps_over_200']} gaps over 200 us without the CPU "
           f"(longest {out['gap_max']:.0f} us)")
     return out
@@ -278,8 +273,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"  {line}")
     print("summary:")
     print(f"  host: a 1 kHz sleep wakes > 300 us late {100 * floor['late_over_300']:.2f} % of "
-          f"the time (p99.9 {floor['late_p999']:.0f} us, {floor['late_over_1ms']} over 1 ms); "
-          "the realtime late-current target is 0.1 %")
+          f"the time, a period late {100 * floor['late_over_dt']:.2f} % (p99 "
+          f"{floor['late_p99_us']:.0f} us); the realtime late-current target is 0.1 %")
     print(f"  model step p50 linear {core['model_linear']:.1f} us, nonlinear "
           f"{core['model_nonlinear']:.1f} us (target <= 20); controller "
           f"{core['controller']:.1f} us (target <= 15)")

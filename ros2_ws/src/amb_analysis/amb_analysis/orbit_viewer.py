@@ -186,24 +186,24 @@ class OrbitViewer(Node):
         self._t_last = 0.0
         self.recorder = RecorderAck(self, str(p["recorder_name"]), str(p["summary_path"]))
         # each executor callback takes the backlog behind its message too (up to
-        # BACKLOG_TAKE): a spin costs 0.2-1 ms here, a take 40 µs, and one message per spin
-        # held the viewer to about 1300 samples/s, below the lockstep rate, with the
-        # currents starved while samples were queued (the executor serves the first ready)
-        sensors = self.create_subscription(JointState, "/amb/sensors",
-                                           self._take_with(self._on_sample), SENSOR_QOS)
-        currents = self.create_subscription(JointState, "/amb/currents",
-                                            self._take_with(self._on_current), SENSOR_QOS)
-        self._backlogs = {self._on_sample: SubscriptionWait(sensors, self.context),
-                          self._on_current: SubscriptionWait(currents, self.context)}
+        # BACKLOG_TAKE): a spin costs 0.2-1 ms here, a take 40 µs, and with one message per
+        # spin the viewer fell behind the lockstep, the currents starved while samples were
+        # queued (the executor serves the first ready subscription)
+        self._backlogs: dict[str, SubscriptionWait] = {}
+        for topic, handle in (("/amb/sensors", self._on_sample),
+                              ("/amb/currents", self._on_current)):
+            sub = self.create_subscription(JointState, topic, self._take_with(topic, handle),
+                                           SENSOR_QOS)
+            self._backlogs[topic] = SubscriptionWait(sub, self.context)
         self.create_subscription(Float64, "/amb/speed", self._on_speed, 10)
         self.create_timer(1.0 / float(p["flush_rate"]), self._on_timer)
 
-    def _take_with(self, handle):
-        """The executor callback of one subscription: ``handle`` its message, then the
-        messages queued behind it, oldest first, at most BACKLOG_TAKE."""
+    def _take_with(self, topic: str, handle):
+        """The executor callback of ``topic``: ``handle`` its message, then the messages
+        queued behind it, oldest first, at most BACKLOG_TAKE."""
         def callback(msg: JointState) -> None:
             handle(msg)
-            backlog = self._backlogs[handle]
+            backlog = self._backlogs[topic]
             for _ in range(BACKLOG_TAKE):
                 more = backlog.take_one()
                 if more is None:

@@ -36,7 +36,7 @@ import numpy as np
 from amb_model.cdr import header_stamp_ns
 from amb_model.lockstep import TWIN_STATUS
 from amb_model.machine import Machine, MachineError
-from amb_model.realtime import sleep_lateness
+from amb_model.realtime import percentiles_us, sleep_lateness
 
 from . import supervisor
 
@@ -218,10 +218,11 @@ def host_floor(dt: float, seconds: float) -> dict:
     """This host's wake-up lateness without ROS (:func:`sleep_lateness`, ``seconds`` [s]
     of deadlines ``dt`` [s] apart): p50, p99, max [µs] and the fractions of wake-ups
     over 300 µs and over a whole period late."""
-    late = np.array(sleep_lateness(dt, max(1, round(seconds / dt))), dtype=float) * 1e-3
-    return {"seconds": seconds, "late_p50_us": float(np.percentile(late, 50)),
-            "late_p99_us": float(np.percentile(late, 99)), "late_max_us": float(late.max()),
-            "late_over_300": float(np.mean(late > 300.0)),
+    late_ns = sleep_lateness(dt, max(1, round(seconds / dt)))
+    p = percentiles_us(late_ns)
+    late = np.array(late_ns, dtype=float) * 1e-3
+    return {"seconds": seconds, "late_p50_us": p["p50"], "late_p99_us": p["p99"],
+            "late_max_us": p["max"], "late_over_300": float(np.mean(late > 300.0)),
             "late_over_dt": float(np.mean(late > dt * 1e6))}
 
 

@@ -46,13 +46,9 @@ class SubscriptionWait:
     def take_all(self) -> list:
         """Every message that has arrived, oldest first; [] when none."""
         out = []
-        sub = self.sub
-        with sub.handle:
-            while True:
-                info = sub.handle.take_message(sub.msg_type, sub.raw)
-                if info is None:
-                    return out
-                out.append(info[0])
+        while (msg := self.take_one()) is not None:
+            out.append(msg)
+        return out
 
     def _sleep(self, timeout: float) -> None:
         """``rcl_wait`` on the subscription and SIGINT for up to ``timeout`` [s]; it returns

@@ -179,8 +179,7 @@ class BearingWatch:
 
     def __post_init__(self) -> None:
         # the first of clearance and runaway bound per bearing: below it nothing to do
-        self._alarm = np.minimum(self.clearance, self.bound)
-        self._alarm_list = self._alarm.tolist()
+        self._alarm_list = np.minimum(self.clearance, self.bound).tolist()
 
     @property
     def peak(self) -> np.ndarray:
